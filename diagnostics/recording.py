@@ -142,12 +142,24 @@ class Recording:
         out.update({f"mesh_force_{key}_n": value for key, value in self.mesh_forces_n.items()})
         return out
 
+    def __reduce__(self) -> tuple:
+        # The mesh forces are held in a read-only mapping view, which pickle cannot store: a
+        # record crosses process boundaries (worker pools, Dask) as its plain fields.
+        return (_rebuild, (self.sample_rate_hz, self.start_time_s, self.acceleration_m_s2,
+                           self.tachometer_v, dict(self.mesh_forces_n), self.scenario,
+                           self.ground_truth, self.source, self.format))
+
     def __repr__(self) -> str:
         extra = ["tachometer"] if self.tachometer_v is not None else []
         extra += list(self.mesh_forces_n)
         return (f"Recording({self.n_samples} samples at {self.sample_rate_hz:g} Hz from "
                 f"{self.start_time_s:g} s, channels: acceleration{''.join(', ' + e for e in extra)}"
                 f", format={self.format!r}, source={self.source!r})")
+
+
+def _rebuild(*fields: Any) -> Recording:
+    """Unpickle a :class:`Recording` (validated again on the way in)."""
+    return Recording(*fields)
 
 
 def is_mesh_key(key: str) -> bool:

@@ -42,6 +42,24 @@ def test_read_only_array_is_taken_without_copy() -> None:
     assert Recording(1000.0, 0.0, accel).acceleration_m_s2 is accel
 
 
+def test_record_survives_pickling_unchanged() -> None:
+    """Worker pools and Dask move records between processes by pickle: every channel, the
+    mesh forces and the metadata must arrive equal and still read-only."""
+    import pickle
+
+    rec = Recording(1000.0, 2.5, _accel(), tachometer_v=np.zeros(8),
+                    mesh_forces_n={"sp1": np.ones(8), "rp1": 2.0 * np.ones(8)},
+                    scenario={"gearset": {"sun_teeth": 80}}, ground_truth={"faults": []},
+                    source="a.mcap", format="mcap")
+    back = pickle.loads(pickle.dumps(rec))
+    assert (back.sample_rate_hz, back.start_time_s, back.source, back.format) == (
+        1000.0, 2.5, "a.mcap", "mcap")
+    np.testing.assert_array_equal(back.acceleration_m_s2, rec.acceleration_m_s2)
+    np.testing.assert_array_equal(back.mesh_forces_n["rp1"], rec.mesh_forces_n["rp1"])
+    assert back.scenario == rec.scenario and back.ground_truth == rec.ground_truth
+    assert not back.acceleration_m_s2.flags.writeable
+
+
 def test_time_axis_duration_and_count() -> None:
     """time_s is start + i / fs; duration counts one sample period per sample (60 s = 3072000
     samples at 51.2 kHz)."""
