@@ -21,15 +21,19 @@ Method.
    acquisition and of the order tracking), both inflated by the line's collinearity with its
    neighbours in the fit.
 3. A family is detected by its first-order lines (``n = 1``; a run-out is a once-per-revolution
-   eccentricity, :func:`detection`): the strongest reaches ``STRONG_LINE_DB`` or at least
-   ``MIN_WEAK_LINES`` reach ``WEAK_DETECTION_DB``. Under Rayleigh noise against the local floor one
-   line passes 13 dB with probability ``exp(-20)`` and two of ~150 pass 11 dB with ~1e-7; the
-   margin over those figures is for the phase-noise skirts, which are not Rayleigh: a sampled
-   tachometer's angle error is one chirp-like sequence that lifts the lines at one offset from
-   *every* strong grid line together (so counts of lines at one offset are not independent
-   evidence). On 396 fault-free families of the benchmark (``bench/attribution.py``) no line
-   passed 11.3 dB. Its confidence is one minus the chance that noise alone gives such a
-   strongest line among all candidates tested, shared between members whose families coincide.
+   eccentricity, :func:`detection`): the strongest reaches ``STRONG_LINE_DB``, or at least
+   ``MIN_WEAK_LINES`` reach ``WEAK_DETECTION_DB`` (or ``MIN_FAINT_LINES`` reach
+   ``FAINT_DETECTION_DB``), or the summed power of its few strongest lines is improbable under
+   noise (:func:`energy_p_value`: an energy detector for families spread over planet-pass lines,
+   with the exact null of the top-K sum, ``diagnostics.line_statistics``). Under Rayleigh noise
+   against the local floor one line passes 13 dB with probability ``exp(-20)`` and two of ~150
+   pass 11 dB with ~1e-7; the margin over those figures is for the phase-noise skirts, which are
+   not Rayleigh: a sampled tachometer's angle error is one chirp-like sequence that lifts the
+   lines at one offset from *every* strong grid line together (so counts of lines at one offset
+   are not independent evidence). On the 112 families of the 56 healthy records of the benchmark
+   (``bench/attribution.py``) no line passed 10.3 dB. Its confidence is one minus the chance that
+   noise alone gives such a strongest line among all candidates tested, shared between members
+   whose families coincide.
 4. With a tachometer, the family's part of the signal (its lines only, back in the angle domain)
    is weighed in each planet's planet-pass window: a planet run-out lives in one planet's window
    (McFadden 1991), a sun run-out in all of them. That names the planet, and tells a sun from a
@@ -59,6 +63,7 @@ import numpy as np
 
 from diagnostics.band_dft import grid_line_sum, revolution_fft, windowed_band_dft
 from diagnostics.line_fit import dirichlet_least_squares
+from diagnostics.line_statistics import top_sum_survival
 from diagnostics.report import Attribution, Evidence, FamilySummary
 
 MEMBERS = ("sun", "ring", "planet")
@@ -73,6 +78,10 @@ MIN_WEAK_LINES = 2
 #: four lines at 8 dB (each exp(-6.3) = 1.8e-3 under noise) among ~80 happen by chance ~2e-5.
 FAINT_DETECTION_DB = 8.0
 MIN_FAINT_LINES = 4
+#: ...or the summed power of its K strongest first-order lines (K in ENERGY_TOP_K) has a noise
+#: probability of at most ENERGY_FALSE_ALARM (:func:`energy_p_value`).
+ENERGY_TOP_K = (2, 4, 8)
+ENERGY_FALSE_ALARM = 1e-6
 #: Lines this far above their floor are significant: evidence, energy and envelope.
 WEAK_LINE_DB = 10.0
 DYNAMIC_RANGE = 3e-5
@@ -363,7 +372,25 @@ def detection(readings: list[LineReading] | tuple[LineReading, ...]) -> bool:
     weak = sum(r.snr_db >= WEAK_DETECTION_DB for r in first)
     faint = sum(r.snr_db >= FAINT_DETECTION_DB for r in first)
     return (strongest >= STRONG_LINE_DB or weak >= MIN_WEAK_LINES
-            or faint >= MIN_FAINT_LINES)
+            or faint >= MIN_FAINT_LINES or energy_p_value(first) <= ENERGY_FALSE_ALARM)
+
+
+def energy_p_value(first_order: list[LineReading]) -> float:
+    """Chance that noise alone gives the family's strongest lines their summed power.
+
+    The sum of ``z^2 = 10^(SNR/10)`` over the ``K`` strongest first-order lines, for each ``K``
+    of ``ENERGY_TOP_K``, against its null distribution among the ``M`` lines tested
+    (:func:`diagnostics.line_statistics.top_sum_survival`); the smallest tail, times the number
+    of ``K`` tried (Bonferroni). A planet-pass spread family puts its energy in several lines, none
+    of which need stand out alone.
+    """
+    z2 = np.sort([10.0 ** (r.snr_db / 10.0) for r in first_order
+                  if math.isfinite(r.snr_db)])[::-1]
+    m = z2.size
+    ks = [k for k in ENERGY_TOP_K if k < m]
+    if not ks:
+        return 1.0
+    return min(1.0, len(ks) * min(top_sum_survival(float(z2[:k].sum()), k, m) for k in ks))
 
 
 def noise_probability(strongest_snr_db: float, n_candidates: int) -> float:

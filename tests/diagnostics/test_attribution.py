@@ -8,9 +8,13 @@ import numpy as np
 import pytest
 
 from diagnostics.attribution import (
+    Candidate,
+    LineReading,
     candidate_lines,
     coinciding,
+    detection,
     dirichlet,
+    energy_p_value,
     fit_lines,
     modulation_kind,
     noise_probability,
@@ -88,3 +92,32 @@ def test_equal_fractional_orders_coincide() -> None:
 def test_modulation_kind_follows_the_fm_fraction(fraction: float, kind: str) -> None:
     """A real envelope is AM, an imaginary one FM, a mix of both am+fm."""
     assert modulation_kind(fraction) == kind
+
+
+def _family(snr_db: list[float]) -> list[LineReading]:
+    """First-order readings of one family with the given line SNRs."""
+    return [LineReading(Candidate(140.0 + 0.3 + k, "planet", 1, 1, f"line {k}"), 1.0, v)
+            for k, v in enumerate(snr_db)]
+
+
+def test_spread_family_is_detected_by_its_summed_power() -> None:
+    """A family whose energy is spread over planet-pass lines (12.5, 10.8 and four at 7.9 dB,
+    among 60 tested): no single line reaches 13 dB, only one 11 dB and only two 8 dB, so every
+    line-count rule misses it; their summed power has a noise probability near 1e-10 and the
+    energy detector finds it."""
+    rng = np.random.default_rng(3)
+    noise_db = list(10.0 * np.log10(rng.exponential(size=54)))
+    readings = _family([12.5, 10.8, 7.9, 7.9, 7.9, 7.9] + noise_db)
+    assert energy_p_value(readings) < 1e-9
+    assert detection(readings)
+    # Three of its lines alone are not enough (p ~ 1.3e-6 > 1e-6).
+    assert not detection(_family([12.5, 7.9, 7.9] + noise_db))
+
+
+def test_noise_only_family_is_not_detected() -> None:
+    """Sixty lines of pure noise (z^2 ~ Exp(1)): 200 families, none detected (the designed
+    false-alarm probability per family is about 1e-6)."""
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        readings = _family(list(10.0 * np.log10(rng.exponential(size=60))))
+        assert not detection(readings)

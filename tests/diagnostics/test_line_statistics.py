@@ -1,0 +1,48 @@
+"""Null distribution of the summed power of the strongest fitted lines (diagnostics.line_statistics)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from diagnostics.errors import InputError
+from diagnostics.line_statistics import renyi_weights, top_sum_survival
+
+
+def test_strongest_line_tail_is_exact_extreme_value() -> None:
+    """k = 1: the largest of m Exp(1) exceeds s with probability 1 - (1 - e^-s)^m exactly; the
+    saddlepoint must reproduce it far in the tail (1e-7), where detection thresholds live."""
+    for m, s in ((50, 20.0), (150, 18.0)):
+        exact = -math.expm1(m * math.log1p(-math.exp(-s)))
+        assert top_sum_survival(s, 1, m) == pytest.approx(exact, rel=0.05)
+
+
+def test_sum_of_all_lines_is_a_gamma_tail() -> None:
+    """k = m: the sum of m Exp(1) is Gamma(m); P(Gamma(4) >= 20) = e^-20 (1 + 20 + 200 + 8000/6)."""
+    exact = math.exp(-20.0) * (1 + 20 + 200 + 8000 / 6)
+    assert top_sum_survival(20.0, 4, 4) == pytest.approx(exact, rel=1e-9)
+
+
+def test_top_four_tail_matches_simulation() -> None:
+    """The sum of the 4 largest of 60 exponentials: the formula agrees with 200 000 draws at the
+    1 % point (sampling error ~2 %)."""
+    rng = np.random.default_rng(7)
+    draws = -np.sort(-rng.exponential(size=(200_000, 60)), axis=1)[:, :4].sum(axis=1)
+    s = float(np.quantile(draws, 0.99))
+    assert top_sum_survival(s, 4, 60) == pytest.approx(0.01, rel=0.08)
+
+
+def test_renyi_weights_sum_to_the_mean() -> None:
+    """E[S_k] = k + k (H_m - H_k): the weights are 1 for l <= k and k/l beyond."""
+    w = renyi_weights(3, 10)
+    harmonic = sum(1.0 / i for i in range(4, 11))
+    assert w.sum() == pytest.approx(3 + 3 * harmonic)
+    np.testing.assert_array_equal(w[:3], 1.0)
+
+
+def test_bad_counts_are_refused() -> None:
+    """k must be a whole number between 1 and m: the message names both."""
+    with pytest.raises(InputError, match="k=5, m=4"):
+        renyi_weights(5, 4)
