@@ -32,8 +32,8 @@ Method.
    lines at one offset from *every* strong grid line together (so counts of lines at one offset
    are not independent evidence). On the 112 families of the 56 healthy records of the benchmark
    (``bench/attribution.py``) no line passed 10.3 dB. Its confidence is one minus the chance that
-   noise alone gives such a strongest line among all candidates tested, shared between members
-   whose families coincide.
+   noise alone gives such a strongest line among all candidates tested or such a summed power
+   (the smaller), shared between members whose families coincide.
 4. With a tachometer, the family's part of the signal (its lines only, back in the angle domain)
    is weighed in each planet's planet-pass window: a planet run-out lives in one planet's window
    (McFadden 1991), a sun run-out in all of them. That names the planet, and tells a sun from a
@@ -351,9 +351,14 @@ def family_evidence(angle_signal: np.ndarray, revolutions: int, mesh_order: floa
         strongest = max((r.snr_db for r in readings), default=-math.inf)
         detected = judgeable and detection(readings)
         energy = sum(r.amplitude**2 for r in readings if r.snr_db >= WEAK_LINE_DB)
+        # The chance that noise explains the family: its strongest line among every candidate
+        # tested, or its summed power (per family, so times the number of members tested).
+        p_line = noise_probability(strongest, max(n_tested, 1))
+        p_energy = min(1.0, len(cands) * energy_p_value(
+            [r for r in readings if r.candidate.n == 1]))
         out[member] = FamilyEvidence(
             member=member, member_order=member_orders[member], readings=tuple(readings),
-            detected=detected, p_noise=noise_probability(strongest, max(n_tested, 1)),
+            detected=detected, p_noise=min(p_line, p_energy),
             energy_ratio=energy / mesh_amp**2 if mesh_amp > 0 else 0.0, judgeable=judgeable)
     return out, {"dft": dft, "fits": fits, "mesh_amplitude": mesh_amp}
 
