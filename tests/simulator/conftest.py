@@ -11,8 +11,12 @@ import pytest
 
 from simulator.scenario import Scenario, scenario_from_dict
 
-CONTRACT = Path(__file__).resolve().parents[2].parent / "shared" / "contract"
-PAPER_FIG04 = CONTRACT / "paper-fig04-planet-am.toml"
+ROOT = Path(__file__).resolve().parents[2]
+#: The contract's example as the repository carries it (its tables unchanged, a longer header),
+#: so the tests run in any clone; ``test_contract_example_is_copied_unchanged`` checks it against
+#: the contract itself where the contract directory sits beside the clone.
+PAPER_FIG04 = ROOT / "examples" / "paper" / "fig04-05-planet-am.toml"
+CONTRACT_FIG04 = ROOT.parent / "shared" / "contract" / "paper-fig04-planet-am.toml"
 
 
 def paper_fig04_dict() -> dict[str, Any]:

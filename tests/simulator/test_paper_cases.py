@@ -20,7 +20,7 @@ from diagnostics.kinematics import member_speeds
 from simulator.figures import FIGURES, order_spectrum
 from simulator.recording import simulate_recording
 from simulator.scenario import Scenario, load_scenario, scenario_from_dict
-from tests.simulator.conftest import PAPER_FIG04, paper_fig04_dict
+from tests.simulator.conftest import CONTRACT_FIG04, paper_fig04_dict
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "paper"
 FILES = sorted(EXAMPLES.glob("*.toml"))
@@ -108,9 +108,10 @@ def test_example_loads_and_keeps_orders_on_bins(path: Path) -> None:
 
 def test_contract_example_is_copied_unchanged() -> None:
     """``fig04-05-planet-am.toml`` is the contract's example; only its header comment is longer."""
-    if not PAPER_FIG04.exists():
-        pytest.skip("contract directory not available")
-    assert paper_fig04_dict() == _dict("fig04-05-planet-am")
+    if not CONTRACT_FIG04.exists():
+        pytest.skip(f"contract directory not beside the clone ({CONTRACT_FIG04.parent})")
+    with CONTRACT_FIG04.open("rb") as fh:
+        assert tomllib.load(fh) == paper_fig04_dict() == _dict("fig04-05-planet-am")
 
 
 # --- sideband orders -------------------------------------------------------------------------------
