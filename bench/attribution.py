@@ -94,6 +94,8 @@ DRIFT_MAX = 0.02
 SWEEP_RUNOUTS_UM = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0)
 SWEEP_SETS = ("paper-80-30-140", "paper-exp-73-26-125", "five-61-24-109")
 WORKERS = 2
+#: Seed of the record population (``--seed`` draws another).
+SEED = 20240611
 #: Folder of cached noise-free records (``--cache``), passed to the workers by environment.
 CACHE_ENV = "SIDEBANDS_BENCH_CACHE"
 
@@ -146,7 +148,7 @@ def _gearset(name: str):
         return GearSet(**GEARSETS[name]["gearset"])
 
 
-def make_specs(quick: bool, seed: int = 20240611) -> list[dict]:
+def make_specs(quick: bool, seed: int = SEED) -> list[dict]:
     """The labelled records of the run (deterministic)."""
     rng = np.random.default_rng(seed)
     specs: list[dict] = []
@@ -793,6 +795,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dump", type=Path, help="write the per-record results as JSON")
     parser.add_argument("--load", type=Path, help="re-score a --dump file without simulating")
     parser.add_argument("--output", type=Path, default=RESULTS_MD)
+    parser.add_argument("--seed", type=int, default=SEED,
+                        help=f"draw another population of records (default {SEED})")
     parser.add_argument("--cache", type=Path,
                         help="keep the noise-free records here and reuse them (re-scoring a "
                              "changed diagnosis without simulating again)")
@@ -803,7 +807,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.load:
         results = json.loads(args.load.read_text())
     else:
-        specs = make_specs(args.quick)
+        specs = make_specs(args.quick, args.seed)
         # Longest first, so that the two workers finish together.
         specs.sort(key=lambda s: -(1 + s["held"]) * GEARSETS[s["gearset"]]["gearset"].get(
             "n_planets", 4))
