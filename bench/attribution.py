@@ -1,9 +1,9 @@
 """Accuracy of the fault attribution on labelled simulator records (the issue's figures).
 
-Run: ``.venv/bin/python bench/attribution.py [--quick] [--dump RECORDS.json] [--cache DIR]`` (full
-run about 45 minutes on 2 cores, most of it simulation; with ``--cache`` the noise-free records
-are kept, about 9 GB, and a second run re-diagnoses them in minutes; ``--quick`` about 35
-records for a smoke run). Prints the tables and
+Run: ``.venv/bin/python bench/attribution.py [--quick] [--dump RECORDS.json] [--cache DIR]
+[--seed N ...]`` (full run about an hour on 2 cores, nearly all of it simulation; with ``--cache``
+the noise-free records are kept, about 16 GB, and a second run re-diagnoses them in about 7
+minutes; ``--quick`` about 35 records for a smoke run). Prints the tables and
 writes them to ``bench/attribution-results.md``. Exits 0 whatever the outcome; PASS/FAIL per target.
 
 Records. Seven gear sets (``GEARSETS``): the paper's 80/30/140 N=4 (equally spaced, in phase), the
@@ -12,8 +12,9 @@ N=4 sets (46/26/98, sequentially phased, and 52/22/96, in phase), a 3-planet 25/
 61/24/109 and a 6-planet 64/17/98 (all with ``Z_r = Z_s + 2 Z_p``, ``Z_s != Z_p`` and
 ``(Z_s + Z_r)/N`` whole; checked by ``GearSet``). The suggested 40/20/80 sun-fixed set is not
 used: with the sun held ``H_p/c = Z_s/Z_p = 2`` and ``H_r/c = 1/2``, so planet sidebands fall on
-the healthy grid and no planet run-out can be seen. Per gear set ``PER_SET`` records: about 22 %
-healthy, the rest faults of the sun, the ring and every planet in turn, each a physical run-out
+the healthy grid and no planet run-out can be seen. Two populations (``SEEDS``) are drawn from
+this design and scored pooled and one by one. Per gear set and population ``PER_SET`` records:
+about 22 % healthy, the rest faults of the sun, the ring and every planet in turn, each a physical run-out
 ("am+fm": the paper's contact analysis gives a run-out both coefficients); run-out uniform in
 5-40 um, run-out angle uniform; additive white noise at an SNR uniform in 0-30 dB; speed drift
 uniform in [-0.02, 0.02] (``[sensor] speed_drift``); tachometer always on; ``[model] convention =
@@ -94,8 +95,10 @@ DRIFT_MAX = 0.02
 SWEEP_RUNOUTS_UM = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0)
 SWEEP_SETS = ("paper-80-30-140", "paper-exp-73-26-125", "five-61-24-109")
 WORKERS = 2
-#: Seed of the record population (``--seed`` draws another).
-SEED = 20240611
+#: Seeds of the record populations (``--seed`` chooses others): two independent draws of the
+#: same design, scored pooled and one by one, so the spread of the figures shows.
+SEED, SECOND_SEED = 20240611, 7
+SEEDS = (SEED, SECOND_SEED)
 #: Folder of cached noise-free records (``--cache``), passed to the workers by environment.
 CACHE_ENV = "SIDEBANDS_BENCH_CACHE"
 
@@ -148,8 +151,8 @@ def _gearset(name: str):
         return GearSet(**GEARSETS[name]["gearset"])
 
 
-def make_specs(quick: bool, seed: int = SEED) -> list[dict]:
-    """The labelled records of the run (deterministic)."""
+def make_specs(quick: bool, seed: int = SEED, sweep: bool = True) -> list[dict]:
+    """The labelled records of one population (deterministic for a seed)."""
     rng = np.random.default_rng(seed)
     specs: list[dict] = []
     per_set, healthy = (5, 1) if quick else (PER_SET, HEALTHY_PER_SET)
@@ -176,7 +179,7 @@ def make_specs(quick: bool, seed: int = SEED) -> list[dict]:
                 spec.update(modulation="am" if k < IDEALISED_PER_SET // 2 else "fm",
                             idealised=True)
                 specs.append(spec)
-        for name in SWEEP_SETS:
+        for name in SWEEP_SETS if sweep else ():
             gs = _gearset(name)
             central = "sun" if gs.fixed != "sun" else "ring"
             for runout in SWEEP_RUNOUTS_UM:
@@ -470,7 +473,10 @@ def analyse(results: list[dict], runtime_s: float, quick: bool) -> tuple[str, di
     classes = ["healthy", "sun", "ring", "planet"]
 
     out.append(f"# Attribution benchmark{' (quick)' if quick else ''}\n")
-    out.append(f"{len(main)} labelled records over {len(GEARSETS)} gear sets "
+    n_pop = len({r.get("population") for r in main})
+    out.append(f"{len(main)} labelled records over {len(GEARSETS)} gear sets"
+               + (f" in {n_pop} populations drawn with different seeds" if n_pop > 1 else "")
+               + " "
                f"({len(faulty)} judgeable faults, {len(healthy)} healthy, {len(held)} held-member "
                f"faults with a baseline) + {len(idealised)} idealised-modulation and "
                f"{len(sweep)} sweep records; {DURATION_S:g} s at {SAMPLE_RATE_HZ / 1e3:g} kHz "
@@ -703,7 +709,29 @@ def analyse(results: list[dict], runtime_s: float, quick: bool) -> tuple[str, di
          pct(len(ok_region), len(region_named)),
          pf(len(region_named) > 0 and len(ok_region) >= TARGET_PLANET * len(region_named))],
     ]
+    populations = sorted({r.get("population") for r in main} - {None})
+    if len(populations) > 1:
+        for pop in populations:
+            sel = [r for r in tgt if r.get("population") == pop]
+            sel_fa = [r for r in healthy if r.get("population") == pop]
+            sel_pl = [r for r in region if r.get("population") == pop]
+            rows += [[f"  population {pop}: correct members (same region)",
+                      pct(sum(correct(r) for r in sel), len(sel)),
+                      pf(sum(correct(r) for r in sel) >= TARGET_MEMBER * len(sel))],
+                     [f"  population {pop}: false alarms",
+                      pct(sum(predicted(r) != "healthy" for r in sel_fa), len(sel_fa)),
+                      pf(sum(predicted(r) != "healthy" for r in sel_fa)
+                         <= TARGET_FALSE_ALARM * len(sel_fa))],
+                     [f"  population {pop}: planet named (same region)",
+                      pct(sum(correct(r) and _top(r)["planet"] == r["planet"] for r in sel_pl),
+                          len(sel_pl)),
+                      pf(sum(correct(r) and _top(r)["planet"] == r["planet"] for r in sel_pl)
+                         >= TARGET_PLANET * len(sel_pl))]]
     out.append(table(["target", "measured", "verdict"], rows) + "\n")
+    if len(populations) > 1:
+        out.append(f"The first rows pool the {len(populations)} populations (seeds "
+                   f"{', '.join(str(p) for p in populations)}: the same design drawn again); the "
+                   "population rows show how much the figures move from one draw to the next.\n")
 
     # what the records allow
     out.append("## What the records allow (judgeable faulty records)\n")
@@ -795,8 +823,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dump", type=Path, help="write the per-record results as JSON")
     parser.add_argument("--load", type=Path, help="re-score a --dump file without simulating")
     parser.add_argument("--output", type=Path, default=RESULTS_MD)
-    parser.add_argument("--seed", type=int, default=SEED,
-                        help=f"draw another population of records (default {SEED})")
+    parser.add_argument("--seed", type=int, action="append", dest="seeds",
+                        help=f"a population of records per seed, scored pooled and one by one "
+                             f"(repeatable; default {SEED} and {SECOND_SEED}); the sweep comes "
+                             "with the first")
     parser.add_argument("--cache", type=Path,
                         help="keep the noise-free records here and reuse them (re-scoring a "
                              "changed diagnosis without simulating again)")
@@ -807,7 +837,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.load:
         results = json.loads(args.load.read_text())
     else:
-        specs = make_specs(args.quick, args.seed)
+        specs = []
+        seeds = args.seeds or ((SEED,) if args.quick else SEEDS)
+        for k, seed in enumerate(seeds):
+            population = make_specs(args.quick, seed, sweep=k == 0)
+            for spec in population:
+                spec.update(id=spec["id"] + len(specs), population=seed)
+            specs += population
         # Longest first, so that the two workers finish together.
         specs.sort(key=lambda s: -(1 + s["held"]) * GEARSETS[s["gearset"]]["gearset"].get(
             "n_planets", 4))
