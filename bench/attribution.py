@@ -12,7 +12,7 @@ N=4 sets (46/26/98, sequentially phased, and 52/22/96, in phase), a 3-planet 25/
 61/24/109 and a 6-planet 64/17/98 (all with ``Z_r = Z_s + 2 Z_p``, ``Z_s != Z_p`` and
 ``(Z_s + Z_r)/N`` whole; checked by ``GearSet``). The suggested 40/20/80 sun-fixed set is not
 used: with the sun held ``H_p/c = Z_s/Z_p = 2`` and ``H_r/c = 1/2``, so planet sidebands fall on
-the healthy grid and no planet run-out can be seen. Two populations (``SEEDS``) are drawn from
+the healthy grid and no planet run-out can be seen. Three populations (``SEEDS``) are drawn from
 this design and scored pooled and one by one. Per gear set and population ``PER_SET`` records:
 about 22 % healthy, the rest faults of the sun, the ring and every planet in turn, each a physical run-out
 ("am+fm": the paper's contact analysis gives a run-out both coefficients); run-out uniform in
@@ -95,10 +95,11 @@ DRIFT_MAX = 0.02
 SWEEP_RUNOUTS_UM = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0)
 SWEEP_SETS = ("paper-80-30-140", "paper-exp-73-26-125", "five-61-24-109")
 WORKERS = 2
-#: Seeds of the record populations (``--seed`` chooses others): two independent draws of the
-#: same design, scored pooled and one by one, so the spread of the figures shows.
-SEED, SECOND_SEED = 20240611, 7
-SEEDS = (SEED, SECOND_SEED)
+#: Seeds of the record populations (``--seed`` chooses others): independent draws of the same
+#: design, scored pooled and one by one, so the spread of the figures shows. The third was drawn
+#: only after the detector's false-alarm setting was fixed on the first two: a held-out check.
+SEED = 20240611
+SEEDS = (SEED, 7, 3)
 #: Folder of cached noise-free records (``--cache``), passed to the workers by environment.
 CACHE_ENV = "SIDEBANDS_BENCH_CACHE"
 
@@ -824,9 +825,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--load", type=Path, help="re-score a --dump file without simulating")
     parser.add_argument("--output", type=Path, default=RESULTS_MD)
     parser.add_argument("--seed", type=int, action="append", dest="seeds",
-                        help=f"a population of records per seed, scored pooled and one by one "
-                             f"(repeatable; default {SEED} and {SECOND_SEED}); the sweep comes "
-                             "with the first")
+                        help="a population of records per seed, scored pooled and one by one "
+                             f"(repeatable; default {', '.join(map(str, SEEDS))}); the sweep "
+                             "comes with the first")
     parser.add_argument("--cache", type=Path,
                         help="keep the noise-free records here and reuse them (re-scoring a "
                              "changed diagnosis without simulating again)")

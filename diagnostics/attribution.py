@@ -79,9 +79,11 @@ MIN_WEAK_LINES = 2
 FAINT_DETECTION_DB = 8.0
 MIN_FAINT_LINES = 4
 #: ...or the summed power of its K strongest first-order lines (K in ENERGY_TOP_K) has a noise
-#: probability of at most ENERGY_FALSE_ALARM (:func:`energy_p_value`).
+#: probability of at most ENERGY_FALSE_ALARM (:func:`energy_p_value`). Per family, so about 3e-4
+#: per record for three members: 60 times under a 2 % false-alarm budget, the rest left as margin
+#: for the phase-noise skirts, which are not Rayleigh.
 ENERGY_TOP_K = (2, 4, 8)
-ENERGY_FALSE_ALARM = 1e-6
+ENERGY_FALSE_ALARM = 1e-4
 #: Lines this far above their floor are significant: evidence, energy and envelope.
 WEAK_LINE_DB = 10.0
 DYNAMIC_RANGE = 3e-5

@@ -110,13 +110,14 @@ def test_spread_family_is_detected_by_its_summed_power() -> None:
     readings = _family([12.5, 10.8, 7.9, 7.9, 7.9, 7.9] + noise_db)
     assert energy_p_value(readings) < 1e-9
     assert detection(readings)
-    # Three of its lines alone are not enough (p ~ 1.3e-6 > 1e-6).
-    assert not detection(_family([12.5, 7.9, 7.9] + noise_db))
+    # Weaker lines are not enough (p ~ 2.7e-4 against the 1e-4 per family allowed).
+    assert not detection(_family([10.5, 7.9, 7.9] + noise_db))
 
 
 def test_noise_only_family_is_not_detected() -> None:
     """Sixty lines of pure noise (z^2 ~ Exp(1)): 200 families, none detected (the designed
-    false-alarm probability per family is about 1e-6)."""
+    false-alarm probability per family is about 1e-4, so a false alarm among 200 has a chance of
+    about 2 %: this seed has none, and a detector far looser than designed would show one)."""
     rng = np.random.default_rng(11)
     for _ in range(200):
         readings = _family(list(10.0 * np.log10(rng.exponential(size=60))))
