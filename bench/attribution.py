@@ -1,9 +1,9 @@
 """Accuracy of the fault attribution on labelled simulator records (the issue's figures).
 
 Run: ``.venv/bin/python bench/attribution.py [--quick] [--dump RECORDS.json] [--cache DIR]
-[--seed N ...]`` (full run about an hour on 2 cores, nearly all of it simulation; with ``--cache``
-the noise-free records are kept, about 16 GB, and a second run re-diagnoses them in about 7
-minutes; ``--quick`` about 35 records for a smoke run). Prints the tables and
+[--seed N ...]`` (full run about 1.5 hours on 2 cores, nearly all of it simulation; with
+``--cache`` the noise-free records are kept, about 25 GB, and a second run re-diagnoses them in
+about 9 minutes; ``--quick`` about 35 records for a smoke run). Prints the tables and
 writes them to ``bench/attribution-results.md``. Exits 0 whatever the outcome; PASS/FAIL per target.
 
 Records. Seven gear sets (``GEARSETS``): the paper's 80/30/140 N=4 (equally spaced, in phase), the
