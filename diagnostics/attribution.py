@@ -30,8 +30,8 @@ Method.
    pass 11 dB with ~1e-7; the margin over those figures is for the phase-noise skirts, which are
    not Rayleigh: a sampled tachometer's angle error is one chirp-like sequence that lifts the
    lines at one offset from *every* strong grid line together (so counts of lines at one offset
-   are not independent evidence). On the 112 families of the 56 healthy records of the benchmark
-   (``bench/attribution.py``) no line passed 10.3 dB. Its confidence is one minus the chance that
+   are not independent evidence). On the 336 families of the 168 healthy records of the benchmark
+   (``bench/attribution.py``) no line passed 10.7 dB. Its confidence is one minus the chance that
    noise alone gives such a strongest line among all candidates tested or such a summed power
    (the smaller), shared between members whose families coincide.
 4. With a tachometer, the family's part of the signal (its lines only, back in the angle domain)
