@@ -459,6 +459,15 @@ def band(value: float, edges: list[float]) -> int | None:
     return None
 
 
+def band_accuracy(records: list[dict], field: str, edges: list[float]) -> list[str]:
+    """Correct attributions among ``records`` in each band of ``field`` (one cell per band)."""
+    cells = []
+    for i in range(len(edges) - 1):
+        sel = [r for r in records if band(r[field], edges) == i]
+        cells.append(pct(sum(correct(r) for r in sel), len(sel)))
+    return cells
+
+
 def analyse(results: list[dict], runtime_s: float, quick: bool) -> tuple[str, dict]:
     from diagnostics.attribution import STRONG_LINE_DB
 
@@ -506,40 +515,23 @@ def analyse(results: list[dict], runtime_s: float, quick: bool) -> tuple[str, di
 
     # by SNR and run-out band
     snr_edges, ro_edges = [0.0, 10.0, 20.0, 30.0], [5.0, 10.0, 20.0, 40.0]
-    rows = []
-    for sel, label in ((faulty, "am+fm (physical)"),
-                       ([r for r in idealised if r["modulation"] == "am"], "am only (idealised)"),
-                       ([r for r in idealised if r["modulation"] == "fm"], "fm only (idealised)")):
-        cells = [label]
-        for i in range(3):
-            b = [r for r in sel if band(r["snr_db"], snr_edges) == i]
-            cells.append(pct(sum(correct(r) for r in b), len(b)))
-        rows.append(cells)
+    groups = ((faulty, "am+fm (physical)"),
+              ([r for r in idealised if r["modulation"] == "am"], "am only (idealised)"),
+              ([r for r in idealised if r["modulation"] == "fm"], "fm only (idealised)"))
+    rows = [[label] + band_accuracy(sel, "snr_db", snr_edges) for sel, label in groups]
     out.append("## Member accuracy by SNR band (judgeable faulty records)\n")
     out.append("The idealised rows are faults with only the AM or only the FM coefficients of "
                "a run-out (model cases, not counted in the targets): the paper's FM "
                "coefficients are 25-40 dB weaker in effect than its AM ones.\n")
     out.append(table(["modulation", "0-10 dB", "10-20 dB", "20-30 dB"], rows) + "\n")
-    rows = []
-    for sel, label in ((faulty, "am+fm (physical)"),
-                       ([r for r in idealised if r["modulation"] == "am"], "am only (idealised)"),
-                       ([r for r in idealised if r["modulation"] == "fm"], "fm only (idealised)")):
-        cells = [label]
-        for i in range(3):
-            b = [r for r in sel if band(r["runout_um"], ro_edges) == i]
-            cells.append(pct(sum(correct(r) for r in b), len(b)))
-        rows.append(cells)
+    rows = [[label] + band_accuracy(sel, "runout_um", ro_edges) for sel, label in groups]
     out.append("## Member accuracy by run-out band (judgeable faulty records)\n")
     out.append(table(["modulation", "5-10 um", "10-20 um", "20-40 um"], rows) + "\n")
     rows = []
     for m in ("sun", "ring", "planet"):
         sel = [r for r in faulty if r["member"] == m]
         if sel:
-            cells = [m]
-            for i in range(3):
-                b = [r for r in sel if band(r["snr_db"], snr_edges) == i]
-                cells.append(pct(sum(correct(r) for r in b), len(b)))
-            rows.append(cells)
+            rows.append([m] + band_accuracy(sel, "snr_db", snr_edges))
     out.append("By member and SNR band:\n")
     out.append(table(["member", "0-10 dB", "10-20 dB", "20-30 dB"], rows) + "\n")
     rows = []
