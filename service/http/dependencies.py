@@ -17,12 +17,15 @@ api_key_header = APIKeyHeader(name="X-API-Key", auto_error=False,
                                           "when the service runs without keys.")
 
 
-def get_settings(request: Request) -> ServiceSettings:
+# The dependencies are ``async def`` although they never await: FastAPI runs a plain ``def``
+# dependency in its thread pool, and that hop (a thread handoff and the GIL, shared with the
+# upload and pool threads) cost health probes tens of milliseconds under load.
+async def get_settings(request: Request) -> ServiceSettings:
     """The settings the application was created with."""
     return request.app.state.settings
 
 
-def get_pool(request: Request) -> WorkerPool:
+async def get_pool(request: Request) -> WorkerPool:
     """The worker pool started with the application."""
     return request.app.state.pool
 
@@ -40,7 +43,7 @@ def key_matches(given: str, keys: tuple[str, ...]) -> bool:
     return match
 
 
-def require_api_key(settings: Annotated[ServiceSettings, Depends(get_settings)],
+async def require_api_key(settings: Annotated[ServiceSettings, Depends(get_settings)],
                     key: Annotated[str | None, Depends(api_key_header)]) -> None:
     """401 unless the request carries a configured key (no check when none is configured)."""
     if not settings.api_keys:

@@ -62,8 +62,9 @@ EXIT_GRACE_S = 5.0
 #: Whether the running task already holds a place (:meth:`WorkerPool.admission`).
 _ADMITTED: contextvars.ContextVar[bool] = contextvars.ContextVar("sidebands_admitted",
                                                                 default=False)
-_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                     "NUMBA_NUM_THREADS")
+#: The thread counts a worker sets to 1 (one compute thread per worker process).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                    "NUMBA_NUM_THREADS")
 
 
 class PoolBusyError(Exception):
@@ -136,7 +137,7 @@ def _worker_main(conn: Connection, warmup: Callable[[], Any] | None, nice: int =
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # One compute thread per worker: the pool already has one worker per core, and BLAS or
     # numba threads on top would oversubscribe them (set before the jobs import numpy).
-    for variable in _THREAD_VARIABLES:
+    for variable in THREAD_VARIABLES:
         os.environ.setdefault(variable, "1")
     if nice:
         # Below the server's priority: when the cores are all busy with analyses, the event

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import json
 import shutil
 import tempfile
@@ -239,7 +240,8 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
                                   filename.decode("utf-8", "replace") if filename else None,
                                   directory / field_name)
             state.upload = upload
-            state.fh = open(upload.path, "wb")  # noqa: SIM115 - closed in on_part_end/finally
+            state.fh = open(upload.path, "wb")  # noqa: SIM115 - closed by _flush or finally
+            state.opened.append(state.fh)
         else:
             state.text = bytearray()
 
@@ -250,7 +252,7 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
             if len(upload.head) < SNIFF_BYTES:
                 upload.head += chunk[: SNIFF_BYTES - len(upload.head)]
             upload.size += len(chunk)
-            state.fh.write(chunk)
+            state.writes.append((state.fh, chunk))
             return
         state.text += chunk
         if len(state.text) > MAX_TEXT_FIELD_BYTES:
@@ -259,7 +261,7 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
 
     def on_part_end() -> None:
         if state.upload is not None:
-            state.fh.close()
+            state.writes.append((state.fh, None))
             form.files[state.upload.field] = state.upload
         elif state.name is not None:
             try:
@@ -280,15 +282,18 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
         async for chunk in request.stream():
             if chunk:
                 parser.write(chunk)
+                await _flush(state.writes)
         parser.finalize()
+        await _flush(state.writes)
     except MultipartParseError as exc:
         raise FormError(400, f"malformed multipart/form-data body: {exc}; send it with a "
                              "multipart client (curl -F, requests files=, a browser form)") from None
     except ClientDisconnect:
         raise FormError(400, "the client went away before the whole body arrived") from None
     finally:
-        if state.fh is not None and not state.fh.closed:
-            state.fh.close()
+        state.writes.clear()
+        if any(not fh.closed for fh in state.opened):
+            await asyncio.to_thread(_close_all, state.opened)
     if not state.ended:
         raise FormError(400, "the multipart/form-data body ends before its closing boundary "
                              "(truncated upload?); send the whole body")
@@ -305,9 +310,40 @@ class _PartState:
     fh: BinaryIO | None = None
     text: bytearray = field(default_factory=bytearray)
     ended: bool = False
+    #: File writes the parser's callbacks asked for, in order (``None``: close the file).
+    writes: list[tuple[BinaryIO, bytes | None]] = field(default_factory=list)
+    #: Every spool file opened, closed at the end whatever happened.
+    opened: list[BinaryIO] = field(default_factory=list)
 
     def reset(self) -> None:
         self.name, self.upload, self.fh, self.text = None, None, None, bytearray()
+
+
+async def _flush(writes: list[tuple[BinaryIO, bytes | None]]) -> None:
+    """Carry out the queued spool writes in a thread, in order, and empty the queue.
+
+    Never on the event loop: a ``write`` to the spool can block for a long time in the kernel
+    when the disk is busy (dirty-page throttling), and 16 uploads at once wrote 18 MB there
+    while health probes waited behind them.
+    """
+    if not writes:
+        return
+    batch = writes.copy()
+    writes.clear()
+    await asyncio.to_thread(_write_all, batch)
+
+
+def _write_all(batch: list[tuple[BinaryIO, bytes | None]]) -> None:
+    for fh, data in batch:
+        if data is None:
+            fh.close()
+        else:
+            fh.write(data)
+
+
+def _close_all(files: list[BinaryIO]) -> None:
+    for fh in files:
+        fh.close()
 
 
 # -- spool directories ------------------------------------------------------------------------

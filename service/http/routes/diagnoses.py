@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
@@ -61,7 +62,9 @@ async def create_diagnosis(
             except InputError as exc:
                 raise RouteInputError(exc, DIAGNOSIS_SUPPLY) from None
         finally:
-            remove_spool(directory)
+            # In a thread, not awaited: removing the spool must not hold up the event loop
+            # (a busy disk), nor be skipped when the request is cancelled.
+            asyncio.get_running_loop().run_in_executor(None, remove_spool, directory)
     return Response(body, media_type="application/json")
 
 

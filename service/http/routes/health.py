@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from importlib import metadata
 
 from fastapi import APIRouter, Response
@@ -12,8 +13,12 @@ from service.http.schemas import Health
 router = APIRouter(tags=["health"])
 
 
+@functools.cache
 def package_version() -> str:
-    """The installed sidebands version (``0+unknown`` when run from a bare source tree)."""
+    """The installed sidebands version (``0+unknown`` when run from a bare source tree).
+
+    Looked up once: :func:`importlib.metadata.version` scans every ``sys.path`` entry on each
+    call (milliseconds, more under load), and health is polled."""
     try:
         return metadata.version("sidebands")
     except metadata.PackageNotFoundError:

@@ -16,6 +16,7 @@ import tomllib
 import httpx
 import pytest
 
+from service.http.pool import THREAD_VARIABLES
 from tests.service.http.conftest import REPO, Recorded, Server, scenario_data
 
 PAPER_EXAMPLE = REPO / "examples" / "paper" / "fig04-05-planet-am.toml"
@@ -74,7 +75,10 @@ def test_report_is_the_cli_report(client: httpx.Client, recordings: dict[str, Re
     r = diagnose(client, record, "mcap")
     cli = subprocess.run([sys.executable, "-m", "service.cli", "diagnose", str(record.mcap),
                           "--json"], capture_output=True, text=True, check=True, cwd=REPO,
-                         env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+                         env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin",
+                              # as in the service's workers: BLAS on one thread sums in one
+                              # order, so the floats agree to the last bit
+                              **dict.fromkeys(THREAD_VARIABLES, "1")})
     expected = json.loads(cli.stdout)
     expected["record"]["source"] = record.mcap.name
     assert r.json() == expected
@@ -136,7 +140,10 @@ def test_modes_are_the_cli_modes(client: httpx.Client) -> None:
     assert r.status_code == 200, r.text
     cli = subprocess.run([sys.executable, "-m", "service.cli", "modes", str(PAPER_EXAMPLE),
                           "--json"], capture_output=True, text=True, check=True, cwd=REPO,
-                         env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"})
+                         env={"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin",
+                              # as in the service's workers: BLAS on one thread sums in one
+                              # order, so the floats agree to the last bit
+                              **dict.fromkeys(THREAD_VARIABLES, "1")})
     assert r.json() == json.loads(cli.stdout)
 
 
