@@ -339,7 +339,10 @@ def integrate(model: LinearModel, excitation: MeshExcitation, sun_torque_nm: flo
             out[:, next_k:last_ready + 1] = np.einsum("kcj,j->ck",
                                                       windows[first:last + 1:factor], h[::-1])
             next_k = last_ready + 1
-        keep_from = max(0, n_drop + next_k * factor - delay - history_start)
+        # Drop what no later output needs; never more than is held (while the start-up transient
+        # spans several chunks, the first needed sample lies beyond the history).
+        keep_from = min(max(0, n_drop + next_k * factor - delay - history_start),
+                        history.shape[0])
         history = history[keep_from:]
         history_start += keep_from
         if progress is not None:

@@ -7,7 +7,8 @@ import pytest
 
 from simulator.dynamics import simulate_dynamics
 from simulator.faults import build_excitation
-from simulator.integrator import choose_step, static_equilibrium, transient_duration
+from simulator.integrator import (CHUNK_STEPS, choose_step, static_equilibrium,
+                                  transient_duration)
 from simulator.model import build_linear_model
 from simulator.parameters import resolve_physics
 from tests.simulator.conftest import scenario_with
@@ -64,6 +65,20 @@ def test_halving_the_step_changes_mesh_forces_by_less_than_a_tenth_of_a_percent(
                                            model={"step_s": coarse.step_s / 2}))
     for a, b in ((coarse.mesh_force_sp_n, fine.mesh_force_sp_n),
                  (coarse.mesh_force_rp_n, fine.mesh_force_rp_n)):
+        assert (np.abs(a - b).max(axis=1) / np.ptp(a, axis=1)).max() < 1e-3
+
+
+def test_a_start_up_longer_than_one_chunk_gives_the_same_record() -> None:
+    """Once the start-up has decayed the record cannot depend on its length: a transient of
+    0.2 s (one chunk of integrator steps) and of 0.4 s (more than one) give the same mesh forces.
+
+    The kept record once came out shifted when the dropped start-up spanned several chunks.
+    """
+    short = simulate_dynamics(scenario_with(sensor={"duration_s": 0.1}, model={"transient_s": 0.2}))
+    long = simulate_dynamics(scenario_with(sensor={"duration_s": 0.1}, model={"transient_s": 0.4}))
+    assert long.transient_s / long.step_s > CHUNK_STEPS > short.transient_s / short.step_s
+    for a, b in ((short.mesh_force_sp_n, long.mesh_force_sp_n),
+                 (short.mesh_force_rp_n, long.mesh_force_rp_n)):
         assert (np.abs(a - b).max(axis=1) / np.ptp(a, axis=1)).max() < 1e-3
 
 
