@@ -7,8 +7,7 @@ import pytest
 
 from simulator.dynamics import simulate_dynamics
 from simulator.faults import build_excitation
-from simulator.integrator import (CHUNK_STEPS, choose_step, static_equilibrium,
-                                  transient_duration)
+from simulator.integrator import CHUNK_STEPS, choose_step, static_equilibrium, transient_duration
 from simulator.model import build_linear_model
 from simulator.parameters import resolve_physics
 from tests.simulator.conftest import scenario_with
