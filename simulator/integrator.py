@@ -201,7 +201,8 @@ class DynamicResponse:
     mesh_force_sp_n, mesh_force_rp_n : ndarray, shape (N, T)
         ``F_spi(t)``, ``F_rpi(t)`` of Eq. (1a) (N).
     displacement_m : ndarray, shape (3(N+3), T) or None
-        ``Q(t)`` (m; rotations as ``u = r theta``).
+        ``Q(t)`` (m; rotations as ``u = r theta``), every coordinate of Eq. (6b); a rotation held
+        by the kinematic constraint is zero.
     step_s : float
         Integrator step.
     transient_s : float
@@ -352,7 +353,7 @@ def integrate(model: LinearModel, excitation: MeshExcitation, sun_torque_nm: flo
         sample_rate_hz=sample_rate_hz,
         mesh_force_sp_n=out[:n],
         mesh_force_rp_n=out[n:n_mesh],
-        displacement_m=out[n_mesh:] if displacements else None,
+        displacement_m=model.full(out[n_mesh:]) if displacements else None,
         step_s=dt,
         transient_s=n_drop * dt,
         contact_loss_fraction=contact_lost / max(counted, 1),

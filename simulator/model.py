@@ -15,6 +15,14 @@ the sun driving counter-clockwise. In the ``physical`` convention planets are nu
 carrier rotation (so that Eq. (16) delays planet ``i`` by ``+psi_i``), which puts planet ``i`` at
 ``-psi_i`` in that frame; the ``paper`` convention keeps ``+psi_i`` as printed (``docs/conventions.md``).
 
+Held member. Section 2.1 holds a member by "a large value" of its torsional support ``k_u``
+(``held_member = "spring"``). ``held_member = "constraint"`` takes the limit ``k_u -> infinity``:
+the member's rotation ``u`` is held at zero, so that coordinate is dropped from every matrix (its
+row and column, with ``k_u`` itself) and the model keeps ``3(N+3) - 1`` coordinates, listed in
+``LinearModel.coordinates``. The support mode (the held member turning against its stiff spring,
+the highest natural frequency) disappears with it; every other mode converges to the constrained
+one as ``O(1/k_u)``.
+
 References
 ----------
 Inalpolat & Kahraman (2010), Section 2.1; A. Kahraman, Mech. Mach. Theory 29 (1994) 1151-1165.
@@ -79,6 +87,10 @@ class LinearModel:
         rigid-body rotation (N, in u units).
     model_angles_rad : ndarray, shape (N,)
         Planet angles in the model frame.
+    coordinates : ndarray of int, shape (n,)
+        Index in the full ``Q`` of Eq. (6b) (``3(N+3)`` entries, :func:`dof`) of each model
+        coordinate: all of them for a held member on a spring, all but the held member's ``u``
+        under the kinematic constraint.
     """
 
     mass: np.ndarray
@@ -89,10 +101,24 @@ class LinearModel:
     mesh_damping: np.ndarray
     static_load: np.ndarray
     model_angles_rad: np.ndarray
+    coordinates: np.ndarray
 
     @property
     def n_planets(self) -> int:
         return self.model_angles_rad.size
+
+    def index(self, full_dof: int) -> int:
+        """Position in the model's coordinates of coordinate ``full_dof`` of the full ``Q``."""
+        at = int(np.searchsorted(self.coordinates, full_dof))
+        if at == self.coordinates.size or self.coordinates[at] != full_dof:
+            raise ValueError(f"coordinate {full_dof} is held by the constraint")
+        return at
+
+    def full(self, q: np.ndarray) -> np.ndarray:
+        """Model coordinates (first axis) placed in the full ``Q`` of Eq. (6b), zero where held."""
+        out = np.zeros((n_dof(self.n_planets),) + q.shape[1:], dtype=q.dtype)
+        out[self.coordinates] = q
+        return out
 
     def stiffness(self, mesh_stiffness: np.ndarray | None = None) -> np.ndarray:
         """``K(t) + K_b`` for given mesh stiffnesses (default: the mean), Eq. (6e)."""
@@ -166,6 +192,8 @@ def build_linear_model(gearset: GearSet, params: PhysicalParameters,
     Returns
     -------
     LinearModel
+        With ``params.held_member = "constraint"``, the rotation of ``gearset.fixed`` is removed
+        (``3(N+3) - 1`` coordinates; see the module docstring).
 
     Raises
     ------
@@ -213,9 +241,16 @@ def build_linear_model(gearset: GearSet, params: PhysicalParameters,
     m_rp = m_p if gearset.fixed == "ring" else m_r * m_p / (m_r + m_p)
     c_mesh = 2.0 * params.mesh_damping_ratio * np.sqrt(
         k_mean * np.r_[np.full(n, m_sp), np.full(n, m_rp)])
-    model = LinearModel(mass=mass, bearing_stiffness=k_b + k_cp, bearing_damping=c_b + c_cp,
-                        mesh_vectors=g, mean_mesh_stiffness=k_mean, mesh_damping=c_mesh,
-                        static_load=np.zeros(nd), model_angles_rad=angles)
+    keep = np.arange(nd)
+    if params.held_member == "constraint":
+        held = dof({"carrier": CARRIER, "ring": RING, "sun": SUN}[gearset.fixed], U)
+        keep = np.delete(keep, held)
+    k_lin = (k_b + k_cp)[np.ix_(keep, keep)]
+    c_lin = (c_b + c_cp)[np.ix_(keep, keep)]
+    model = LinearModel(mass=mass[keep], bearing_stiffness=k_lin, bearing_damping=c_lin,
+                        mesh_vectors=g[:, keep], mean_mesh_stiffness=k_mean, mesh_damping=c_mesh,
+                        static_load=np.zeros(keep.size), model_angles_rad=angles,
+                        coordinates=keep)
     load = _static_load(model, gearset, params)
     return LinearModel(**{**model.__dict__, "static_load": load})
 
@@ -239,12 +274,12 @@ def _static_load(model: LinearModel, gearset: GearSet, params: PhysicalParameter
     # (planet torque balance). The driven member takes that load; with the sun held, the ring
     # drives (Eq. 2c for the ring: -sum F_rp = f_ur) and the sun's support reacts.
     driven = RING if gearset.fixed == "sun" else SUN
-    load[dof(driven, U)] = -1.0 / params.sun.base_radius_m
+    load[model.index(dof(driven, U))] = -1.0 / params.sun.base_radius_m
     rigid = model.rigid_body_modes()
     if rigid.shape[1] == 0:
         return load
-    reactions = {"ring": [dof(CARRIER, U)], "sun": [dof(CARRIER, U)],
-                 "carrier": [dof(RING, U)]}[gearset.fixed]
+    reactions = [model.index(dof({"ring": CARRIER, "sun": CARRIER, "carrier": RING}[gearset.fixed],
+                                 U))]
     a = rigid[reactions, :].T  # (r, m)
     b = -(rigid.T @ load)
     sol, *_ = np.linalg.lstsq(a, b, rcond=None)

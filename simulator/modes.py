@@ -5,6 +5,9 @@ the kinetic energy: *rotational* (central members only rotate), *translational* 
 only translate; multiplicity 2 for equally spaced planets), *planet* (central members at rest;
 multiplicity N-3) or *mixed* (none of these, e.g. with unequally spaced planets).
 
+With the held member as a kinematic constraint (``[physics] held_member = "constraint"``) these are
+the modes of the constrained model: ``3(N+3) - 1`` of them, the held member's support mode gone.
+
 References
 ----------
 J. Lin, R.G. Parker, "Analytical characterization of the unique properties of planetary gear free
@@ -53,7 +56,8 @@ def eigen_solution(model: LinearModel) -> tuple[np.ndarray, np.ndarray]:
 
 def classify_shapes(model: LinearModel, shapes: np.ndarray) -> ModeType:
     """Type of an eigenspace from its mode shapes (columns), by kinetic-energy fractions."""
-    energy = (model.mass[:, None] * shapes**2).sum(axis=1)
+    # Per coordinate of the full Q (a constrained rotation holds no energy).
+    energy = model.full((model.mass[:, None] * shapes**2).sum(axis=1))
     total = energy.sum()
     translation = [dof(b, a) for b in (CARRIER, RING, SUN) for a in (X, Y)]
     rotation = [dof(b, U) for b in (CARRIER, RING, SUN)]
@@ -82,7 +86,8 @@ def natural_modes(gearset: GearSet, params: PhysicalParameters,
     Returns
     -------
     list of Mode
-        Rigid-body modes included at 0 Hz; one entry per distinct frequency.
+        Rigid-body modes included at 0 Hz; one entry per distinct frequency. Their multiplicities
+        add up to ``3(N+3)``, or ``3(N+3) - 1`` with ``params.held_member = "constraint"``.
     """
     model = build_linear_model(gearset, params, convention)
     freqs, shapes = eigen_solution(model)

@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict
 
 from diagnostics.errors import InputError
 from diagnostics.kinematics import GearSet
-from simulator.scenario import MemberPhysics, PhysicsSection
+from simulator.scenario import HeldMember, MemberPhysics, PhysicsSection
 
 STEEL_DENSITY_KG_M3 = 7850.0
 DEFAULT_MODULE_MM = 2.5
@@ -43,6 +43,12 @@ PAPER_TRANSMISSION_ERROR_RP_UM = 0.16
 #: Holding structure of the fixed member about its axis (u = r theta units). 20x the summed mesh
 #: stiffness of four planets: stiff enough to be "held", soft enough not to set the time step alone.
 HELD_TORSIONAL_STIFFNESS_N_PER_M = 5.0e10
+
+#: How the held member is held when ``[physics] held_member`` is not given. The kinematic
+#: constraint (the limit k_u -> infinity) was checked against this spring on the paper's cases
+#: (tests/simulator/test_constraint.py): the first rotational mode moves by 1.2 % (2725 -> 2759 Hz
+#: for 80/30/140), over the 0.1 % the constraint had to meet to become the default.
+DEFAULT_HELD_MEMBER: HeldMember = "spring"
 
 #: Fitted radial bearing stiffnesses (N/m); see bench/fit_bearings.py and the table in docs/model.md.
 DEFAULT_BEARING_STIFFNESS_N_PER_M = {
@@ -86,6 +92,8 @@ class PhysicalParameters(BaseModel):
     """Every number the equations of motion (6a) need besides the gear set and the faults.
 
     Stiffness variations and transmission errors are tuples, one value per mesh harmonic.
+    ``held_member`` is ``"spring"`` (the held member's torsional ``k_u`` of Eq. 7b) or
+    ``"constraint"`` (its rotation removed, ``u = 0``; see :func:`simulator.model.build_linear_model`).
     """
 
     model_config = ConfigDict(frozen=True)
@@ -101,6 +109,7 @@ class PhysicalParameters(BaseModel):
     transmission_error_sp_m: tuple[float, ...]
     transmission_error_rp_m: tuple[float, ...]
     mesh_damping_ratio: float
+    held_member: HeldMember = "spring"
 
     def member(self, name: str) -> MemberParameters:
         """Parameters of ``"sun"``, ``"ring"``, ``"carrier"`` or ``"planet"``."""
@@ -238,6 +247,7 @@ def resolve_physics(gearset: GearSet, physics: PhysicsSection | None = None,
             pick(physics.transmission_error_rp_um, PAPER_TRANSMISSION_ERROR_RP_UM),
             harmonics, 1e-6, "transmission_error_rp_um"),
         mesh_damping_ratio=pick(physics.mesh_damping_ratio, DEFAULT_MESH_DAMPING_RATIO),
+        held_member=pick(physics.held_member, DEFAULT_HELD_MEMBER),
     )
     for mesh in ("sp", "rp"):
         _check_positive_stiffness(params, mesh)

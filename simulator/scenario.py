@@ -27,6 +27,7 @@ from diagnostics.validation import validated
 Convention = Literal["physical", "paper"]
 FmForm = Literal["phase", "paper"]
 Modulation = Literal["am", "fm", "am+fm"]
+HeldMember = Literal["spring", "constraint"]
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
 
@@ -116,9 +117,17 @@ class PhysicsSection(BaseModel):
 
     Stiffness variations and transmission errors may be a number (first harmonic) or a list with
     one value per harmonic ``l = 1..L``.
+
+    ``held_member`` (extension) says how the member of ``gearset.fixed`` is held about its axis:
+    ``"spring"`` (default) by the torsional support ``k_u`` of Eq. (7b), Section 2.1's "large
+    value representing the stiffness of the holding structure"; ``"constraint"`` rigidly
+    (``u = 0``, the limit ``k_u -> infinity``): its rotational coordinate leaves the model, which
+    then has ``3(N+3) - 1`` degrees of freedom, and a ``k_u`` given for it is not used.
     """
 
     model_config = _FROZEN
+
+    held_member: HeldMember | None = None
 
     mesh_stiffness_sp_n_per_m: float | None = Field(default=None, gt=0.0)
     mesh_stiffness_rp_n_per_m: float | None = Field(default=None, gt=0.0)
