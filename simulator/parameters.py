@@ -46,8 +46,9 @@ HELD_TORSIONAL_STIFFNESS_N_PER_M = 5.0e10
 
 #: How the held member is held when ``[physics] held_member`` is not given. The kinematic
 #: constraint (the limit k_u -> infinity) was checked against this spring on the paper's cases
-#: (tests/simulator/test_constraint.py): the first rotational mode moves by 1.2 % (2725 -> 2759 Hz
-#: for 80/30/140), over the 0.1 % the constraint had to meet to become the default.
+#: (tests/simulator/test_constraint.py, bench/constraint.py): the first rotational mode moves by
+#: 1.2 % (2725.3 -> 2758.5 Hz for 80/30/140), over the 0.1 % the constraint had to meet to become
+#: the default, and the mesh forces by up to 3.3e-3 of their swing (bound 1e-3).
 DEFAULT_HELD_MEMBER: HeldMember = "spring"
 
 #: Fitted radial bearing stiffnesses (N/m); see bench/fit_bearings.py and the table in docs/model.md.
