@@ -27,6 +27,7 @@ test: install
 
 bench: install
 	$(PY) bench/simulate.py
+	$(PY) bench/constraint.py
 	$(PY) bench/recordings.py
 	$(PY) bench/diagnose.py
 	$(PY) bench/attribution.py
