@@ -201,7 +201,8 @@ class DynamicResponse:
     mesh_force_sp_n, mesh_force_rp_n : ndarray, shape (N, T)
         ``F_spi(t)``, ``F_rpi(t)`` of Eq. (1a) (N).
     displacement_m : ndarray, shape (3(N+3), T) or None
-        ``Q(t)`` (m; rotations as ``u = r theta``).
+        ``Q(t)`` (m; rotations as ``u = r theta``), every coordinate of Eq. (6b); a rotation held
+        by the kinematic constraint is zero.
     step_s : float
         Integrator step.
     transient_s : float
@@ -339,7 +340,10 @@ def integrate(model: LinearModel, excitation: MeshExcitation, sun_torque_nm: flo
             out[:, next_k:last_ready + 1] = np.einsum("kcj,j->ck",
                                                       windows[first:last + 1:factor], h[::-1])
             next_k = last_ready + 1
-        keep_from = max(0, n_drop + next_k * factor - delay - history_start)
+        # Drop what no later output needs; never more than is held (while the start-up transient
+        # spans several chunks, the first needed sample lies beyond the history).
+        keep_from = min(max(0, n_drop + next_k * factor - delay - history_start),
+                        history.shape[0])
         history = history[keep_from:]
         history_start += keep_from
         if progress is not None:
@@ -349,7 +353,7 @@ def integrate(model: LinearModel, excitation: MeshExcitation, sun_torque_nm: flo
         sample_rate_hz=sample_rate_hz,
         mesh_force_sp_n=out[:n],
         mesh_force_rp_n=out[n:n_mesh],
-        displacement_m=out[n_mesh:] if displacements else None,
+        displacement_m=model.full(out[n_mesh:]) if displacements else None,
         step_s=dt,
         transient_s=n_drop * dt,
         contact_loss_fraction=contact_lost / max(counted, 1),
