@@ -29,6 +29,12 @@ DIAGNOSIS_SUPPLY = {
     "axis": "give the form field `axis` (x, y or z)",
     "sensor": "give the [sensor] table in the form field `gearset`",
     "operating": "give the [operating] table in the form field `gearset`",
+    "channel": "choose one with the form field `channel` (a name or a 0-based index)",
+    "tachometer_channel": "choose one with the form field `tachometer_channel` (a name or a "
+                          "0-based index)",
+    "sample_rate_hz": "give it in the form field `sample_rate_hz` (Hz)",
+    "units": "give the form field `units` (m/s^2, g, mm/s^2 ...)",
+    "format": "send a CSV, MCAP, MATLAB .mat, TDMS, WAV or delimited-text recording",
 }
 #: The same for the JSON-scenario routes (``/v1/simulations``, ``/v1/modes``).
 SCENARIO_SUPPLY = {

@@ -57,6 +57,8 @@ def diagnose_job(record_path: str, gear_tables: dict[str, Any] | None,
                  baseline_path: str | None = None, *, record_name: str = "file",
                  baseline_name: str = "baseline", source: str | None = None,
                  topic: str | None = None, axis: str | None = None,
+                 sample_rate_hz: float | None = None, channel: str | int | None = None,
+                 tachometer_channel: str | int | None = None, units: str | None = None,
                  include_spectrum: bool = False) -> bytes:
     """Diagnose a spooled upload; the contract's report as JSON bytes (plus the spectrum if asked).
 
@@ -76,6 +78,8 @@ def diagnose_job(record_path: str, gear_tables: dict[str, Any] | None,
         ``record.source`` of the report (the client's file name; the spool path means nothing).
     topic, axis : str, optional
         MCAP channel and ROS 2 Imu axis.
+    sample_rate_hz, channel, tachometer_channel, units : optional
+        Read options of MAT, TDMS, WAV and text files (both records), as the CLI's flags.
     include_spectrum : bool
         Add ``spectrum`` (:func:`spectrum_view`) for the page.
 
@@ -91,7 +95,9 @@ def diagnose_job(record_path: str, gear_tables: dict[str, Any] | None,
         baseline = _opened(baseline_path, files) if baseline_path is not None else None
         with _in_form_field(gear_tables is not None):
             result = diagnose_source(record, gear_tables, baseline=baseline, name=record_name,
-                                     baseline_name=baseline_name, topic=topic, axis=axis)
+                                     baseline_name=baseline_name, topic=topic, axis=axis,
+                                     sample_rate_hz=sample_rate_hz, channel=channel,
+                                     tachometer_channel=tachometer_channel, units=units)
     report = result.report.model_copy(update={"record": result.report.record.model_copy(
         update={"source": source})})
     raw = report.model_dump_json().encode()

@@ -95,8 +95,9 @@ def diagnosis_form_schema() -> dict[str, Any]:
         "additionalProperties": False,
         "properties": {
             "file": {"type": "string", "format": "binary",
-                     "description": "The recording, CSV or MCAP (the format is read from the "
-                                    "bytes, not the content type)."},
+                     "description": "The recording: CSV or MCAP, or MATLAB .mat, TDMS, WAV "
+                                    "or delimited text (the format is read from the bytes, "
+                                    "not the content type)."},
             "gearset": {"type": "string",
                         "description": "JSON object with the [gearset] and [operating] tables "
                                        "and, for facts the record lacks, [sensor] (e.g. "
@@ -104,11 +105,24 @@ def diagnosis_form_schema() -> dict[str, Any]:
                                        "accepted too. Optional when the MCAP carries its "
                                        "scenario."},
             "baseline": {"type": "string", "format": "binary",
-                         "description": "A healthy record of the same gearbox (CSV or MCAP): "
-                                        "needed to judge the held member."},
+                         "description": "A healthy record of the same gearbox (any format "
+                                        "`file` takes): needed to judge the held member."},
             "topic": {"type": "string", "description": "MCAP channel to read (default /accel, "
                                                        "else the first ROS 2 Imu channel)."},
             "axis": {"type": "string", "enum": ["x", "y", "z"],
                      "description": "ROS 2 Imu linear_acceleration axis (default z)."},
+            "sample_rate_hz": {"type": "string", "pattern": r"^\s*[0-9.eE+-]+\s*$",
+                               "description": "Sample rate (Hz) of a MAT, WAV, TDMS or text "
+                                              "file that does not store it (as `--sample-rate`)."},
+            "channel": {"type": "string",
+                        "description": "The acceleration channel of a MAT, TDMS or text file "
+                                       "with several: a variable, group/channel or column, by "
+                                       "name or 0-based index (as `--channel`)."},
+            "tachometer_channel": {"type": "string",
+                                   "description": "The tachometer channel likewise (as "
+                                                  "`--tachometer-channel`)."},
+            "units": {"type": "string",
+                      "description": "Units of the acceleration channel when the file does not "
+                                     "say: m/s^2, g, mm/s^2 ... (as `--units`)."},
         },
     }

@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import asyncio
+import math
+import re
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 
 from diagnostics.errors import InputError
 from diagnostics.recordings import sniff_format
+from diagnostics.recordings.text_format import looks_like_text
 from service.http import jobs
 from service.http.dependencies import PoolDep, require_api_key
 from service.http.errors import DIAGNOSIS_SUPPLY, RouteInputError
 from service.http.routes.common import error_responses, parse_tables
 from service.http.schemas import DiagnosisResult, diagnosis_form_schema
 from service.http.uploads import (
+    SNIFF_BYTES,
     Form,
     FormError,
     UploadedFile,
@@ -26,7 +30,9 @@ from service.http.uploads import (
 router = APIRouter(tags=["diagnoses"], dependencies=[Depends(require_api_key)])
 
 FILE_FIELDS = ("file", "baseline")
-TEXT_FIELDS = ("gearset", "topic", "axis")
+#: Read options of the formats that do not store everything (as the CLI's flags).
+OPTION_FIELDS = ("sample_rate_hz", "channel", "tachometer_channel", "units")
+TEXT_FIELDS = ("gearset", "topic", "axis", *OPTION_FIELDS)
 
 
 @router.post(
@@ -91,7 +97,7 @@ def _job_arguments(form: Form, *, include_spectrum: bool) -> dict[str, Any]:
     axis = form.fields.get("axis") or None
     if axis is not None and axis not in ("x", "y", "z"):
         raise FormError(422, f"the form field `axis` is {axis[:20]!r}; give x, y or z")
-    return {"record_path": _checked(record), "gear_tables": tables,
+    return {"record_path": _checked(record), "gear_tables": tables, **_read_options(form),
             "baseline_path": _checked(baseline) if baseline is not None else None,
             "record_name": record.label,
             "baseline_name": baseline.label if baseline is not None else "baseline",
@@ -99,15 +105,67 @@ def _job_arguments(form: Form, *, include_spectrum: bool) -> dict[str, Any]:
             "axis": axis, "include_spectrum": include_spectrum}
 
 
+def _read_options(form: Form) -> dict[str, Any]:
+    """The read options given as form fields: a channel by name, or by index when it is a whole
+    number (as the CLI's ``--channel``); the sample rate a positive number.
+
+    Raises
+    ------
+    FormError
+        422: a sample rate that is not a positive finite number.
+    """
+    options: dict[str, Any] = {}
+    for name in ("channel", "tachometer_channel"):
+        value = form.fields.get(name, "").strip()
+        if value:
+            options[name] = int(value) if value.isdigit() else value
+    units = form.fields.get("units", "").strip()
+    if units:
+        options["units"] = units
+    rate = form.fields.get("sample_rate_hz", "").strip()
+    if rate:
+        try:
+            hz = float(rate)
+        except ValueError:
+            hz = math.nan
+        if not (math.isfinite(hz) and hz > 0):
+            raise FormError(422, f"the form field `sample_rate_hz` is {rate[:40]!r}; give the "
+                                 "sample rate in Hz as a positive number, e.g. 12000")
+        options["sample_rate_hz"] = hz
+    return options
+
+
+def _numeric_text(head: bytes) -> bool:
+    """Whether the first bytes are delimited numbers (after at most a few header lines): what
+    the text reader can read. Prose, or a file of filler bytes, is not a recording (415)."""
+    if not looks_like_text(head):
+        return False
+    lines = head.decode("utf-8", "ignore").splitlines()
+    if len(head) >= SNIFF_BYTES:
+        lines = lines[:-1]          # the head may end inside its last line
+    for line in [ln for ln in lines if ln.strip()][:_HEADER_LINES + 1]:
+        cells = [c for c in re.split(r"[,;\t ]+", line.strip()) if c]
+        try:
+            [float(c) for c in cells]
+        except ValueError:
+            continue
+        return bool(cells)
+    return False
+
+
+#: Header lines a delimited-text upload may start with before its numbers.
+_HEADER_LINES = 8
+
+
 def _checked(upload: UploadedFile) -> str:
-    """The spool path of an upload that has content in a known format (told by its bytes)."""
+    """The spool path of an upload that has content in a format read (told by its bytes)."""
     if upload.size == 0:
         raise FormError(422, f"{upload.label} is empty (0 bytes): send a CSV or MCAP "
-                             "recording")
-    fmt = sniff_format(upload.head)
-    if fmt is None:
+                             "recording (or MATLAB .mat, TDMS, WAV, delimited text)")
+    if sniff_format(upload.head) is None and not _numeric_text(upload.head):
         raise FormError(415, f"{upload.label} is neither MCAP (it does not start with the MCAP "
                              "magic bytes) nor CSV (its first line is not a header starting "
-                             "with time_s); send a recording as `sidebands simulate` writes it, "
-                             "or an MCAP file with ROS 2 Imu messages")
+                             "with time_s), nor MATLAB .mat, TDMS or WAV (no such header), nor "
+                             "delimited text; send a recording as `sidebands simulate` writes "
+                             "it, an MCAP file with ROS 2 Imu messages, or one of those formats")
     return str(upload.path)
