@@ -129,6 +129,11 @@
     }
     const baseline = baselineInput.files[0];
     if (baseline) form.append("baseline", baseline, baseline.name);
+    for (const [id, field] of [["sample-rate", "sample_rate_hz"], ["channel", "channel"],
+                               ["tachometer-channel", "tachometer_channel"], ["units", "units"]]) {
+      const value = $(id).value.trim();
+      if (value) form.append(field, value);
+    }
     const headers = {};
     const key = $("api-key").value.trim();
     if (key) headers["X-API-Key"] = key;

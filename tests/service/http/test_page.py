@@ -25,8 +25,10 @@ from urllib.parse import urlsplit
 
 import httpx
 import pytest
+from scipy.io import savemat
 
-from tests.service.http.conftest import API_KEYS, REPO, Recorded, Server
+from diagnostics.recordings.file_io import read_recording
+from tests.service.http.conftest import API_KEYS, REPO, SAMPLE_RATE_HZ, Recorded, Server
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -285,6 +287,27 @@ def test_baseline_file_judges_the_held_ring(page, recordings: dict[str, Recorded
 
 
 # -- errors in words --------------------------------------------------------------------------
+
+def test_mat_file_with_its_channel_chosen_in_the_file_options(
+        page, recordings: dict[str, Recorded], tmp_path: Path) -> None:
+    """A MATLAB file of bare vectors lacks the rate and has two channels: the File options send
+    them as the form fields, and the planet-2 run-out it holds is found."""
+    record = read_recording(recordings["planet2"].mcap)
+    path = tmp_path / "rig.mat"
+    savemat(path, {"DE_accel": record.acceleration_m_s2, "tacho": record.tachometer_v})
+    page.set_input_files("#file", str(path))
+    assert page.is_checked("#gearset-from-text")
+    page.fill("#gearset", json.dumps(recordings["planet2"].gearset, indent=2))
+    page.click("#file-options summary")
+    page.fill("#sample-rate", str(SAMPLE_RATE_HZ))
+    page.fill("#channel", "DE_accel")
+    page.fill("#tachometer-channel", "tacho")
+    page.fill("#api-key", API_KEYS[0])
+    page.click("#submit")
+    wait_for_report(page)
+    row = page.locator("#attribution-table tr.attribution").first
+    assert (row.get_attribute("data-source"), row.get_attribute("data-planet")) == ("planet", "2")
+
 
 def test_text_file_shows_the_servers_message(page, server: Server, tmp_path: Path) -> None:
     """A text file is neither MCAP nor CSV: the page shows the service's 415 and its detail,
