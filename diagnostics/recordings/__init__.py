@@ -9,6 +9,11 @@ Read and write either format from a path, ``bytes`` or a binary file object::
     data = recording_to_bytes(record, "mcap")
     write_recording(record, "copy.csv")                  # atomic; also writes copy.json
 
+A record of any length is read piece by piece, in memory bounded by the piece::
+
+    for piece in read_segments("long.csv", max_samples=1 << 20):
+        ...                                              # consecutive Recordings
+
 The formats, their precision and their error messages are described in docs/recordings.md.
 The format-specific functions (:func:`read_csv`, :func:`write_csv`, :func:`side_file_path`,
 :func:`read_mcap`, :func:`write_mcap`) are loaded on first use: their modules load numba and
@@ -28,6 +33,7 @@ from diagnostics.recordings.sources import Source, Target, sniff_format
 if TYPE_CHECKING:
     from diagnostics.recordings.csv_format import read_csv, side_file_path, write_csv
     from diagnostics.recordings.mcap_format import read_mcap, write_mcap
+    from diagnostics.recordings.segments import read_segments
 
 #: The format-specific functions, imported when first asked for (PEP 562).
 _LAZY = {
@@ -36,6 +42,7 @@ _LAZY = {
     "side_file_path": "diagnostics.recordings.csv_format",
     "read_mcap": "diagnostics.recordings.mcap_format",
     "write_mcap": "diagnostics.recordings.mcap_format",
+    "read_segments": "diagnostics.recordings.segments",
 }
 
 __all__ = [
@@ -46,6 +53,7 @@ __all__ = [
     "read_csv",
     "read_mcap",
     "read_recording",
+    "read_segments",
     "recording_to_bytes",
     "side_file_path",
     "sniff_format",

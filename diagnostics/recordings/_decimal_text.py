@@ -662,3 +662,46 @@ def parse_batch_message(buf: np.ndarray, out: np.ndarray,
         if i < buf.size and buf[i] == 125 and _skip_ws(buf, i + 1) == buf.size and seen == 7:
             return True, sec, nsec, rate, count
         return fail
+
+
+@njit(**_JIT)
+def count_rows(buf: np.ndarray, line_end: int, content: bool, line_len: int,
+               limit: int) -> tuple[int, int, bool, int, int]:
+    """Survey the lines of one block of a CSV file (read block by block, state carried over).
+
+    Parameters
+    ----------
+    buf : numpy.ndarray of uint8
+        The next bytes of the file.
+    line_end : int
+        The byte that ends a line (LF, or CR for classic Mac OS files).
+    content, line_len : bool, int
+        State after the previous block: whether the unfinished line holds a byte other than
+        blanks (space, tab, CR, LF), and its length so far, bytes.
+    limit : int
+        Longest line accepted, bytes.
+
+    Returns
+    -------
+    rows, lines, content, line_len, over : int, int, bool, int, int
+        Line ends of lines with content (data rows), all line ends, the state after the block,
+        and the index in ``buf`` at which a line grew longer than ``limit`` (-1 if none; the
+        survey stops there).
+    """
+    rows = 0
+    lines = 0
+    for i in range(buf.size):
+        b = buf[i]
+        if b == line_end:
+            if content:
+                rows += 1
+            lines += 1
+            content = False
+            line_len = 0
+            continue
+        line_len += 1
+        if line_len > limit:
+            return rows, lines, content, line_len, i
+        if b != 32 and b != 9 and b != 13 and b != 10:
+            content = True
+    return rows, lines, content, line_len, -1

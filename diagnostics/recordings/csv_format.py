@@ -44,17 +44,18 @@ only slower.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
-import mmap
 import os
-import traceback
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
 
 from diagnostics.errors import RecordingError
+from diagnostics.recordings._channels import QUOTE_CHARS, quoted
 from diagnostics.recordings._decimal_text import (
     MODE_FIXED,
     MODE_G9,
@@ -66,9 +67,11 @@ from diagnostics.recordings._decimal_text import (
     ROWS_TRUNCATED,
     TWO53,
     count_lines,
+    count_rows,
     format_numbers,
     parse_rows,
 )
+from diagnostics.recordings._pieces import PieceCutter, check_piece_size
 from diagnostics.recordings.atomic import atomic_files
 from diagnostics.recordings.recording import Recording, is_contract_column
 from diagnostics.recordings.sources import Source, Target, buffer_of, describe, io_error, is_path
@@ -81,6 +84,12 @@ VALUE_DIGITS = 9
 TIME_JITTER = 1e-6
 #: Rows formatted per kernel call when writing (bounds the text buffer to a few MB).
 WRITE_BLOCK_ROWS = 1 << 16
+#: Bytes read per block when reading (4 MiB): the reader holds two such buffers and the rows
+#: of one block, and refuses a line longer than this (a row of a few numbers is < 1 kB).
+READ_BLOCK_BYTES = 1 << 22
+#: Longest cell handed to Python's ``float`` (longer is not a number a CSV writer prints).
+_MAX_CELL_BYTES = 1024
+_BLANK_BYTES = np.array([9, 10, 13, 32], dtype=np.uint8)
 
 # ---------------------------------------------------------------------------------------------
 # Columns
@@ -101,16 +110,16 @@ def _check_header(names: list[str], where: str) -> None:
     seen: set[str] = set()
     for i, name in enumerate(names, start=1):
         if name in seen:
-            raise RecordingError(f"column {name!r} appears twice in the header (column {i}); "
+            raise RecordingError(f"column {quoted(name)} appears twice in the header (column {i}); "
                                  f"expected columns: {_expected_columns()}", where)
         seen.add(name)
         if not is_contract_column(name):
-            raise RecordingError(f"unknown column {name[:40]!r} (column {i} of the header); "
+            raise RecordingError(f"unknown column {quoted(name)} (column {i} of the header); "
                                  f"expected columns: {_expected_columns()}", where)
     for required in ("time_s", "acceleration_m_s2"):
         if required not in seen:
             raise RecordingError(f"the header has no {required!r} column (it has "
-                                 f"{', '.join(names)}); expected columns: {_expected_columns()}",
+                                 f"{', '.join(map(quoted, names))}); expected columns: {_expected_columns()}",
                                  where)
 
 
@@ -252,29 +261,379 @@ def read_csv(source: Source, *, name: str | None = None) -> Recording:
     RecordingError
         Empty file, header only, unknown / duplicate / missing columns (named, with the expected
         ones), a non-numeric, NaN or infinite cell (row, file line and column), a line with too
-        few or too many cells, a truncated last line, a carriage return inside a line, time not
-        increasing or not uniform (row, the two times and the expected step), or a side file
-        that does not parse or does not describe this CSV. The messages are the same for every
-        kind of source; only the ``where`` they start with differs.
+        few or too many cells or longer than :data:`READ_BLOCK_BYTES`, a truncated last line, a
+        carriage return inside a line, time not increasing or not uniform (row, the two times
+        and the expected step), or a side file that does not parse or does not describe this
+        CSV. The messages are the same for every kind of source; only the ``where`` they start
+        with differs, and they quote at most 40 characters of a cell.
 
     Notes
     -----
     Consecutive times may differ from the step by :data:`TIME_JITTER` of a step plus one unit
     of the last printed decimal (printed rounding), plus float64 rounding of the times.
+
+    Memory: a path is read in blocks of :data:`READ_BLOCK_BYTES` (twice: a survey that counts
+    the rows and finds the last time, then the parse), so besides the samples themselves the
+    reader holds a few blocks; the ``time_s`` column is checked block by block and not kept.
+    Bytes are parsed in place; a file object is read whole first.
     """
+    with csv_reader(source, name) as reader:
+        channels = reader.empty_channels(reader.n_rows)
+        rows = 0
+        for first, block in reader.blocks():
+            channels[:, first:first + block.shape[1]] = block[reader.value_columns]
+            rows = first + block.shape[1]
+        reader.finish(rows)
+        return reader.recording(channels[:, :rows], 0)
+
+
+def iter_csv_segments(source: Source, max_samples: int, *,
+                      name: str | None = None) -> Iterator[Recording]:
+    """Consecutive pieces of a CSV recording, read block by block (:func:`read_csv`'s checks).
+
+    Parameters
+    ----------
+    source : str, path-like, bytes, bytearray, memoryview or binary file object
+    max_samples : int
+        Samples per piece, at least 3; the last piece or two may be shorter (a piece has at
+        least 2 samples: a remainder of 1 takes one sample from the piece before it).
+    name : str, optional
+        As for :func:`read_csv`.
+
+    Yields
+    ------
+    Recording
+        Pieces whose samples, concatenated, are those :func:`read_csv` returns; each with the
+        whole record's sample rate, scenario and ground truth, and ``start_time_s`` the time of
+        its first sample (``start + i / sample_rate_hz``).
+
+    Raises
+    ------
+    RecordingError
+        As :func:`read_csv`, when the iteration reaches the fault (the pieces before it have
+        been yielded); the header, the side file and an over-long line before the first piece.
+    """
+    with csv_reader(source, name) as reader:
+        pieces = PieceCutter(check_piece_size(max_samples, reader.where), reader.recording)
+        rows = 0
+        for first, block in reader.blocks():
+            yield from pieces.add(block[reader.value_columns])
+            rows = first + block.shape[1]
+        reader.finish(rows)
+        yield from pieces.close()
+
+
+@contextlib.contextmanager
+def csv_reader(source: Source, name: str | None) -> Iterator[_CsvReader]:
+    """A surveyed :class:`_CsvReader` over a source, its file closed on exit."""
     where = describe(source, name)
-    if not is_path(source):
-        names, columns, resolution = _parse_content(buffer_of(source, where), where)  # type: ignore[arg-type]
-        return _recording(names, columns, resolution, where, None)
     try:
-        with open(source, "rb") as fh:  # type: ignore[arg-type]
-            if os.fstat(fh.fileno()).st_size == 0:  # mmap cannot map an empty file
-                raise _empty_file(where)
-            with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as mm:
-                names, columns, resolution = _parse_content(mm, where)
+        if is_path(source):
+            with open(source, "rb") as fh:  # type: ignore[arg-type]
+                size = os.fstat(fh.fileno()).st_size
+                yield _CsvReader(_FileBytes(fh, size), where, source)  # type: ignore[arg-type]
+        else:
+            view = buffer_of(source, where)  # type: ignore[arg-type]
+            yield _CsvReader(_MemoryBytes(view), where, None)
     except OSError as exc:
         raise io_error(exc, where, "read") from None
-    return _recording(names, columns, resolution, where, source)  # type: ignore[arg-type]
+
+
+class _FileBytes:
+    """An open file's bytes, read at given offsets into caller's buffers."""
+
+    def __init__(self, fh: BinaryIO, size: int) -> None:
+        self.fh = fh
+        self.size = size
+
+    def read_into(self, out: np.ndarray, offset: int) -> int:
+        self.fh.seek(offset)
+        return self.fh.readinto(memoryview(out)) or 0  # type: ignore[attr-defined]
+
+    def read_at(self, offset: int, n: int) -> bytes:
+        self.fh.seek(offset)
+        return self.fh.read(n)
+
+
+class _MemoryBytes:
+    """Bytes in memory, with the interface of :class:`_FileBytes`."""
+
+    def __init__(self, view: memoryview) -> None:
+        self.view = view
+        self.size = len(view)
+
+    def read_into(self, out: np.ndarray, offset: int) -> int:
+        part = self.view[offset:offset + out.size]
+        out[:len(part)] = np.frombuffer(part, dtype=np.uint8)
+        return len(part)
+
+    def read_at(self, offset: int, n: int) -> bytes:
+        return bytes(self.view[offset:offset + n])
+
+
+class _CsvReader:
+    """One CSV file read in blocks: the survey on construction, then :meth:`blocks`.
+
+    The survey reads the header, counts the data rows (lines with content), refuses a line
+    longer than :data:`READ_BLOCK_BYTES`, reads the first and last rows' times and so knows
+    the sample rate before the first block is parsed; a path's side file is read then too.
+    """
+
+    def __init__(self, content: _FileBytes | _MemoryBytes, where: str,
+                 path: str | os.PathLike[str] | None) -> None:
+        self.content = content
+        self.where = where
+        if content.size == 0:
+            raise _empty_file(where)
+        head = content.read_at(0, READ_BLOCK_BYTES + 1)
+        header_end, self.cr_only = _first_line_end(memoryview(head))
+        if header_end < 0 and content.size > READ_BLOCK_BYTES:
+            raise _long_line_error(1, 0, head, where)
+        self.line_end = 13 if self.cr_only else 10
+        header = head[: header_end if header_end >= 0 else len(head)]
+        self.names = [n.strip() for n in header.decode("utf-8", "replace").lstrip("\ufeff")
+                      .rstrip("\r").split(",")]
+        _check_header(self.names, where)
+        self.time_column = self.names.index("time_s")
+        self.value_columns = [i for i in range(len(self.names)) if i != self.time_column]
+        self.data_start = header_end + 1 if header_end >= 0 else content.size
+        self.n_rows = self._count_rows()
+        first_lines = content.read_at(self.data_start, 8192)
+        if self.cr_only:
+            first_lines = first_lines.replace(b"\r", b"\n")
+        self.resolution = _printed_resolution(first_lines.splitlines()[:64], self.time_column)
+        self.step: float | None = None
+        self.t_bounds = (0.0, 0.0)
+        self.rate = math.nan
+        self.side: dict[str, Any] = {}
+        if self.n_rows >= 2:
+            t_first = _time_cell(first_lines.lstrip(b" \t\r\n"), self.time_column)
+            t_last = _time_cell(self._last_line(), self.time_column)
+            if t_first is not None and t_last is not None and t_last > t_first:
+                self.t_bounds = (t_first, t_last)
+                self.step = (t_last - t_first) / (self.n_rows - 1)
+                self.rate = 1.0 / self.step
+                if path is not None:
+                    self.side = _read_side_file(path, self.names, self.n_rows, self.rate)
+                    if self.side.get("sample_rate_hz") is not None:
+                        self.rate = float(self.side["sample_rate_hz"])
+        self.prev_time: float | None = None
+        self.off_mean: RecordingError | None = None  # a block off the mean step, no gap in it
+
+    # --- survey ---------------------------------------------------------------------------
+
+    def _count_rows(self) -> int:
+        buf = np.empty(READ_BLOCK_BYTES, dtype=np.uint8)
+        rows = lines = line_len = 0
+        content = False
+        offset = self.data_start
+        while offset < self.content.size:
+            got = self.content.read_into(buf, offset)
+            if got == 0:
+                break
+            r, n, content, line_len, over = count_rows(buf[:got], self.line_end, content,
+                                                       line_len, READ_BLOCK_BYTES)
+            rows += r
+            lines += n
+            if over >= 0:
+                start = offset + over + 1 - line_len
+                raise _long_line_error(lines + 2, start,
+                                       self.content.read_at(start, 4 * QUOTE_CHARS), self.where)
+            offset += got
+        return rows + (1 if content else 0)
+
+    def _last_line(self) -> bytes:
+        """The last line with content (blanks stripped), from the file's last block."""
+        start = max(self.data_start, self.content.size - READ_BLOCK_BYTES)
+        tail = self.content.read_at(start, self.content.size - start).rstrip(b" \t\r\n")
+        if self.cr_only:
+            tail = tail.replace(b"\r", b"\n")
+        return tail[tail.rfind(b"\n") + 1:]
+
+    # --- parse ----------------------------------------------------------------------------
+
+    def empty_channels(self, n: int) -> np.ndarray:
+        """A (value column, row) array for ``n`` rows."""
+        return np.empty((len(self.value_columns), n))
+
+    def blocks(self) -> Iterator[tuple[int, np.ndarray]]:
+        """(first row, (column, row) array) of consecutive blocks of whole lines, each
+        checked: cells, line structure and the time column against the previous block's."""
+        size = self.content.size
+        buf = np.empty(2 * READ_BLOCK_BYTES, dtype=np.uint8)
+        ncols = len(self.names)
+        slow = np.empty((4096 + ncols, 4), dtype=np.int64)
+        carry = 0
+        offset = self.data_start
+        row = 0
+        blank_at: int | None = None  # row index at which blank lines ended the last block
+        while carry or offset < size:
+            got = self.content.read_into(buf[carry:carry + READ_BLOCK_BYTES], offset)
+            if self.cr_only:
+                part = buf[carry:carry + got]
+                part[part == 13] = 10
+            offset += got
+            total = carry + got
+            at_eof = offset >= size or got == 0
+            cut = total
+            if not at_eof:
+                ends = np.flatnonzero(buf[:total] == 10)
+                if ends.size == 0:  # the survey refused such a line: the file grew since
+                    raise _long_line_error(row + 2, offset - total, bytes(buf[:4 * QUOTE_CHARS]),
+                                           self.where)
+                cut = int(ends[-1]) + 1
+            block = buf[:cut]
+            out = np.empty((ncols, count_lines(block, 0) + 1))
+            rows = self._parse(block, out, row, slow, at_eof)
+            if blank_at is not None and (rows or not _blank(block)):
+                raise _structure_error(ROWS_BLANK, blank_at, 0, ncols, self.where)
+            if rows:
+                self._check_time(out[self.time_column, :rows], row)
+                yield row, out[:, :rows]
+            if rows < count_lines(block, 0) and blank_at is None:
+                blank_at = row + rows
+            row += rows
+            carry = total - cut
+            if carry:
+                buf[:carry] = buf[cut:total].copy()
+            if at_eof:
+                break
+
+    def _parse(self, block: np.ndarray, out: np.ndarray, first_row: int, slow: np.ndarray,
+               at_eof: bool) -> int:
+        """Parse one block's rows into ``out``; the number of rows."""
+        row = 0
+        pos = 0
+        while True:
+            status, pos, row, col, n_slow = parse_rows(block, pos, row, len(self.names),
+                                                        out.reshape(-1), slow)
+            self._resolve_slow_cells(block, slow[:n_slow], out, first_row, at_eof)
+            if status == ROWS_SLOW_FULL:
+                continue
+            if status != ROWS_OK:
+                raise _structure_error(status, first_row + row, col, len(self.names),
+                                       self.where)
+            return row
+
+    def _resolve_slow_cells(self, buf: np.ndarray, cells: np.ndarray, out: np.ndarray,
+                            first_row: int, at_eof: bool) -> None:
+        """Convert the cells the kernel left to Python, raising on the first that is not a
+        finite number (a cell longer than :data:`_MAX_CELL_BYTES` is none)."""
+        for row, col, start, stop in cells.tolist():
+            raw = bytes(buf[start:min(stop, start + _MAX_CELL_BYTES + 1)])
+            text = raw.decode("utf-8", "replace").strip()
+            value = None
+            if stop - start <= _MAX_CELL_BYTES:
+                try:
+                    value = float(text)
+                except ValueError:
+                    value = None
+            if value is None or not math.isfinite(value):
+                raise _cell_error(text, value, first_row + row, col, self.names,
+                                  at_eof and stop == buf.size, self.where, stop - start)
+            out[col, row] = value
+
+    def _check_time(self, time: np.ndarray, first_row: int) -> None:
+        """Time increases, in uniform steps (the whole record's mean step), within this block
+        and from the previous block's last row."""
+        prev = self.prev_time
+        self.prev_time = float(time[-1])
+        if prev is not None:
+            time = np.concatenate([[prev], time])
+            first_row -= 1
+        if time.size < 2:
+            return
+        dt = np.diff(time)
+        step = self.step if self.step is not None else float(np.median(dt))
+        back = np.flatnonzero(dt <= 0)
+        if back.size:
+            i = int(back[0]) + 1
+            raise RecordingError(f"time is not increasing at row {first_row + i + 1} (line "
+                                 f"{first_row + i + 2}): {float(time[i - 1])!r} s then "
+                                 f"{float(time[i])!r} s; expected a step of {abs(step):.9g} s",
+                                 self.where)
+        if self.step is None:
+            return  # the first or last time does not parse: that cell's error will come
+        tol = _time_tolerance(self.t_bounds, step, self.resolution)
+        off = np.abs(dt - step) > tol
+        if not off.any():
+            return
+        # The mean step hides where a gap is: locate it against the typical (median) step. A
+        # block that is uniform in itself but off the mean has its fault elsewhere (a gap in
+        # a later block, which skews the mean): its error waits for the end of the file.
+        typical = float(np.median(dt))
+        bad = np.flatnonzero(np.abs(dt - typical)
+                             > _time_tolerance(self.t_bounds, typical, self.resolution))
+        i = int(bad[0]) + 1 if bad.size else int(np.argmax(off)) + 1
+        error = RecordingError(f"time is not uniform at row {first_row + i + 1} (line "
+                               f"{first_row + i + 2}): {float(time[i - 1])!r} s then "
+                               f"{float(time[i])!r} s, a step of {time[i] - time[i - 1]:.9g} "
+                               f"s; expected {typical:.9g} s (within {tol:.3g} s)", self.where)
+        if bad.size:
+            raise error
+        if self.off_mean is None:
+            self.off_mean = error
+
+    def finish(self, rows: int) -> None:
+        """After the last block: refuse a record of fewer than 2 rows, or one that changed."""
+        if rows == 0:
+            raise RecordingError("the file has a header row but no data rows", self.where)
+        if rows == 1:
+            raise RecordingError("the file has only one data row; a record needs at least 2 "
+                                 "samples to have a sample rate", self.where)
+        if rows != self.n_rows or self.step is None:
+            raise RecordingError(f"the file changed while it was read ({self.n_rows} rows "
+                                 f"counted, {rows} parsed); read it again", self.where)
+        if self.off_mean is not None:
+            raise self.off_mean
+
+    def recording(self, channels: np.ndarray, first: int) -> Recording:
+        """The record (or piece, from sample ``first``) of parsed value columns."""
+        by_name = {}
+        for name, values in zip([self.names[i] for i in self.value_columns], channels,
+                                strict=True):
+            values.flags.writeable = False
+            by_name[name] = values
+        forces = {_mesh_key(name): values for name, values in by_name.items()
+                  if name.startswith("mesh_force_")}
+        start = self.t_bounds[0] if first == 0 else self.t_bounds[0] + first / self.rate
+        return Recording(
+            sample_rate_hz=self.rate,
+            start_time_s=start,
+            acceleration_m_s2=by_name["acceleration_m_s2"],
+            tachometer_v=by_name.get("tachometer_v"),
+            mesh_forces_n=forces,
+            scenario=self.side.get("scenario"),
+            ground_truth=self.side.get("ground_truth"),
+            source=self.where,
+            format="csv",
+        )
+
+
+def _blank(block: np.ndarray) -> bool:
+    """Whether a block holds only blanks and line ends."""
+    return bool(np.isin(block, _BLANK_BYTES).all())
+
+
+def _time_cell(line: bytes, column: int) -> float | None:
+    """The time cell of a data line, or None when it is not a finite number."""
+    line = line.split(b"\n")[0].split(b"\r")[0]
+    cells = line.split(b",")
+    if len(cells) <= column or len(cells[column]) > _MAX_CELL_BYTES:
+        return None
+    try:
+        value = float(cells[column])
+    except ValueError:
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _long_line_error(line: int, start: int, head: bytes, where: str) -> RecordingError:
+    text = head[:QUOTE_CHARS].decode("utf-8", "replace")
+    return RecordingError(f"line {line} (from byte {start}) is longer than {READ_BLOCK_BYTES} "
+                          f"bytes; it starts {quoted(text)}. A CSV row of a few numbers is "
+                          "well under a kilobyte: the file is corrupt, or not a CSV recording",
+                          where)
 
 
 def _empty_file(where: str) -> RecordingError:
@@ -282,20 +641,11 @@ def _empty_file(where: str) -> RecordingError:
                           f"({_expected_columns()}) and one row per sample", where)
 
 
-def _first_line_end(data: mmap.mmap | memoryview) -> tuple[int, bool]:
+def _first_line_end(data: memoryview) -> tuple[int, bool]:
     """(index of the LF that ends the header, or of its lone CR; -1 without any line end;
-    whether lines end with a lone CR).
-
-    Searched in growing prefixes: the header is short, and a file without line ends is found
-    in a few passes over it.
-    """
-    size = 4096
-    while True:
-        head = bytes(data[:size + 1])  # one byte more: the LF after a CR at the prefix's end
-        ends = [i for i in (head.find(b"\n"), head.find(b"\r")) if 0 <= i < size]
-        if ends or size >= len(data):
-            break
-        size *= 8
+    whether lines end with a lone CR)."""
+    head = bytes(data)
+    ends = [i for i in (head.find(b"\n"), head.find(b"\r")) if 0 <= i < len(head)]
     if not ends:
         return -1, False
     end = min(ends)
@@ -304,82 +654,23 @@ def _first_line_end(data: mmap.mmap | memoryview) -> tuple[int, bool]:
     return end, head[end] == 13
 
 
-def _parse_content(data: mmap.mmap | memoryview, where: str) -> tuple[list[str], np.ndarray, float]:
-    """Header names, the parsed (column, row) array of a CSV file's content, and the printed
-    resolution of its times (:func:`_printed_resolution`)."""
-    if len(data) == 0:
-        raise _empty_file(where)
-    header_end, cr_only = _first_line_end(data)
-    if cr_only:
-        # Classic Mac OS line ends: the same file with LF line ends (a copy, for a rare case;
-        # line numbers do not change).
-        data = memoryview(bytes(data).replace(b"\r", b"\n"))
-    header = bytes(data[: header_end if header_end >= 0 else len(data)])
-    names = [n.strip() for n in header.decode("utf-8", "replace").lstrip("\ufeff")
-             .rstrip("\r").split(",")]
-    _check_header(names, where)
-    rows = 0
-    if header_end >= 0:
-        buf = np.frombuffer(data, dtype=np.uint8)
-        try:
-            out = np.empty((len(names), count_lines(buf, header_end + 1) + 1))
-            rows = _parse_all_rows(buf, header_end + 1, out, names, where)
-        except BaseException as exc:
-            # A mapping cannot close while an array points into it, and the traceback's
-            # frames hold `buf`: drop their locals (the traceback itself stays printable).
-            traceback.clear_frames(exc.__traceback__)
-            raise
-        finally:
-            del buf
-    if rows == 0:
-        raise RecordingError("the file has a header row but no data rows", where)
-    head = bytes(data[header_end + 1:header_end + 1 + 8192]).splitlines()[:64]
-    return names, out[:, :rows], _printed_resolution(head, names.index("time_s"))
-
-
-def _parse_all_rows(buf: np.ndarray, pos: int, out: np.ndarray, names: list[str],
-                    where: str) -> int:
-    slow = np.empty((4096 + len(names), 4), dtype=np.int64)
-    row = 0
-    while True:
-        status, pos, row, col, n_slow = parse_rows(buf, pos, row, len(names), out.reshape(-1),
-                                                    slow)
-        _resolve_slow_cells(buf, slow[:n_slow], out, names, where)
-        if status == ROWS_SLOW_FULL:
-            continue
-        if status != ROWS_OK:
-            raise _structure_error(status, row, col, len(names), where)
-        return row
-
-
-def _resolve_slow_cells(buf: np.ndarray, cells: np.ndarray, out: np.ndarray, names: list[str],
-                        where: str) -> None:
-    """Convert the cells the kernel left to Python, raising on the first that is not a finite
-    number."""
-    for row, col, start, stop in cells.tolist():
-        text = bytes(buf[start:stop]).decode("utf-8", "replace").strip()
-        try:
-            value = float(text)
-        except ValueError:
-            value = None
-        if value is None or not math.isfinite(value):
-            raise _cell_error(text, value, row, col, names, stop == buf.size, where)
-        out[col, row] = value
-
-
 def _where_cell(row: int, col: int, names: list[str]) -> str:
     return f"row {row + 1} (line {row + 2}), column {col + 1} ({names[col]})"
 
 
 def _cell_error(text: str, value: float | None, row: int, col: int, names: list[str],
-                at_end: bool, where: str) -> RecordingError:
+                at_end: bool, where: str, n_bytes: int) -> RecordingError:
+    """The error of a cell that is not a finite number; at most :data:`QUOTE_CHARS` of it
+    quoted (``n_bytes``: its length in the file)."""
     place = _where_cell(row, col, names)
+    shown = repr(text[:QUOTE_CHARS]) if n_bytes <= QUOTE_CHARS and len(text) <= QUOTE_CHARS \
+        else f"{text[:QUOTE_CHARS]!r}... ({n_bytes} bytes)"
     if value is not None and math.isnan(value):
         return RecordingError(f"{place} is NaN; every sample must be a finite number", where)
     if value is not None:
-        return RecordingError(f"{place} is infinite ({text}); every sample must be a finite "
+        return RecordingError(f"{place} is infinite ({shown}); every sample must be a finite "
                               "number", where)
-    what = "is empty" if not text else f"is not a number: {text[:40]!r}"
+    what = "is empty" if not text else f"is not a number: {shown}"
     hint = "; the last line has no line end, so the file may be truncated" if at_end else ""
     return RecordingError(f"{place} {what}{hint}", where)
 
@@ -403,38 +694,12 @@ def _structure_error(status: int, row: int, cells: int, ncols: int,
                           "\\r\\n (or, from the first line on, with \\r alone)", where)
 
 
-def _recording(names: list[str], columns: np.ndarray, resolution: float, where: str,
-               path: str | os.PathLike[str] | None) -> Recording:
-    """The record of parsed columns; ``path`` is the CSV file whose side file to read, None
-    for bytes and file objects (which have none)."""
-    by_name = dict(zip(names, columns, strict=True))
-    time = by_name.pop("time_s")
-    rate = _sample_rate(time, resolution, where)
-    side = {} if path is None else _read_side_file(path, names, time.size, rate)
-    if side.get("sample_rate_hz") is not None:
-        rate = float(side["sample_rate_hz"])
-    for values in by_name.values():
-        values.flags.writeable = False
-    forces = {_mesh_key(name): values for name, values in by_name.items()
-              if name.startswith("mesh_force_")}
-    return Recording(
-        sample_rate_hz=rate,
-        start_time_s=float(time[0]),
-        acceleration_m_s2=by_name["acceleration_m_s2"],
-        tachometer_v=by_name.get("tachometer_v"),
-        mesh_forces_n=forces,
-        scenario=side.get("scenario"),
-        ground_truth=side.get("ground_truth"),
-        source=where,
-        format="csv",
-    )
-
-
-def _time_tolerance(time: np.ndarray, step: float, resolution: float) -> float:
-    """Allowed |dt - step|, s: jitter, printed resolution and float64 rounding of the times,
-    at most half a step (so that a missing or repeated sample is always caught)."""
+def _time_tolerance(bounds: tuple[float, float], step: float, resolution: float) -> float:
+    """Allowed |dt - step|, s: jitter, printed resolution and float64 rounding of the times
+    (``bounds``: the first and last), at most half a step (so that a missing or repeated
+    sample is always caught)."""
     tol = TIME_JITTER * step + 1.01 * resolution \
-        + 8 * np.finfo(float).eps * float(np.max(np.abs(time[[0, -1]])))
+        + 8 * np.finfo(float).eps * max(abs(bounds[0]), abs(bounds[1]))
     return min(tol, 0.5 * step)
 
 
@@ -456,33 +721,6 @@ def _printed_resolution(lines: list[bytes], column: int) -> float:
             return 0.0
         decimals.add(len(cell) - cell.index(b".") - 1 if b"." in cell else 0)
     return 10.0 ** -decimals.pop() if len(decimals) == 1 else 0.0
-
-
-def _sample_rate(time: np.ndarray, resolution: float, where: str) -> float:
-    """Sample rate from the time column after checking it increases uniformly."""
-    n = time.size
-    if n < 2:
-        raise RecordingError("the file has only one data row; a record needs at least 2 "
-                             "samples to have a sample rate", where)
-    step = (time[-1] - time[0]) / (n - 1)
-    dt = np.diff(time)
-    back = np.flatnonzero(dt <= 0)
-    if back.size:
-        i = int(back[0]) + 1
-        raise RecordingError(f"time is not increasing at row {i + 1} (line {i + 2}): "
-                             f"{float(time[i - 1])!r} s then {float(time[i])!r} s; expected a "
-                             f"step of {abs(step):.9g} s", where)
-    tol = _time_tolerance(time, step, resolution)
-    if np.any(np.abs(dt - step) > tol):
-        # The mean step hides where a gap is: locate it against the typical (median) step.
-        typical = float(np.median(dt))
-        bad = np.flatnonzero(np.abs(dt - typical) > _time_tolerance(time, typical, resolution))
-        i = int(bad[0]) + 1 if bad.size else int(np.argmax(np.abs(dt - step))) + 1
-        raise RecordingError(f"time is not uniform at row {i + 1} (line {i + 2}): "
-                             f"{float(time[i - 1])!r} s then {float(time[i])!r} s, a step of "
-                             f"{time[i] - time[i - 1]:.9g} s; expected {typical:.9g} s "
-                             f"(within {tol:.3g} s)", where)
-    return 1.0 / step
 
 
 def _read_side_file(path: str | os.PathLike[str], names: list[str], n_samples: int,

@@ -93,8 +93,41 @@ def read_recording(source: Source, *, format: str | None = None, name: str | Non
         an MCAP file, a file that cannot be read, or anything the format reader rejects
         (``supply="channel"``, ``"sample_rate_hz"``, ``"units"`` ... when an option would fix it).
     """
+    fmt, source, where, options = resolve_format(source, format, name, topic, axis,
+                                                 ReadOptions(sample_rate_hz, channel,
+                                                             tachometer_channel, units))
+    label = None if is_path(source) else where
+    if fmt == "csv":
+        from diagnostics.recordings.csv_format import read_csv
+
+        return read_csv(source, name=label)
+    if fmt == "mcap":
+        from diagnostics.recordings.mcap_format import read_mcap
+
+        return read_mcap(source, name=label, topic=topic, axis=axis)
+    module = importlib.import_module(f"diagnostics.recordings.{fmt}_format")
+    reader = getattr(module, f"read_{fmt}")
+    return reader(source, name=label, options=options)
+
+
+def resolve_format(source: Source, format: str | None, name: str | None, topic: str | None,
+                   axis: str | None,
+                   options: ReadOptions) -> tuple[str, Source, str, ReadOptions]:
+    """The format a source is read in, as :func:`read_recording` decides it.
+
+    Returns
+    -------
+    fmt, source, where, options
+        The format (``"csv"`` only for a contract header read without acquisition options),
+        the source (a pipe or socket read into bytes), what messages call it, the options.
+
+    Raises
+    ------
+    RecordingError
+        As :func:`read_recording`, for everything decided before a format reader runs (a
+        missing or unreadable file included).
+    """
     where = describe(source, name)
-    options = ReadOptions(sample_rate_hz, channel, tachometer_channel, units)
     if not (is_path(source) or is_bytes(source) or _seekable(source)):
         # A pipe or a socket: read it once, then sniff and parse the bytes.
         source = buffer_of(source, where)  # type: ignore[arg-type]
@@ -117,18 +150,7 @@ def read_recording(source: Source, *, format: str | None = None, name: str | Non
         # A missing or unreadable file is reported before a format module loads numba (the
         # message is the one the format reader would give).
         head_of(source, where)
-    label = None if is_path(source) else where
-    if fmt == "csv":
-        from diagnostics.recordings.csv_format import read_csv
-
-        return read_csv(source, name=label)
-    if fmt == "mcap":
-        from diagnostics.recordings.mcap_format import read_mcap
-
-        return read_mcap(source, name=label, topic=topic, axis=axis)
-    module = importlib.import_module(f"diagnostics.recordings.{fmt}_format")
-    reader = getattr(module, f"read_{fmt}")
-    return reader(source, name=label, options=options)
+    return fmt, source, where, options
 
 
 def write_recording(recording: Recording, target: Target, *, format: str | None = None,

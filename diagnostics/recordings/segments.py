@@ -1,0 +1,89 @@
+"""Reading a recording of any length as consecutive pieces, in memory bounded by the piece.
+
+:func:`read_segments` yields the record :func:`~diagnostics.recordings.file_io.read_recording`
+would return, cut into consecutive :class:`~diagnostics.recordings.recording.Recording` pieces
+of at most ``max_samples`` samples, reading the file as it goes: a 10-minute, 30-million-sample
+record can be analysed piece by piece in the memory of one piece. The pieces, concatenated, are
+the whole read's samples exactly; each piece carries the whole record's sample rate, format,
+source, scenario and ground truth, and ``start_time_s`` = the time of its first sample. The
+checks the whole read makes over the file (a uniform time step, one sample rate, finite
+samples, contiguous batches) are made piece by piece, across piece boundaries too, with the
+same messages; a fault is raised when the iteration reaches it, after the pieces before it.
+
+Memory, per format (docs/recordings.md, "Long records"): CSV, MCAP, text, WAV, MAT v7.3 and
+TDMS files given by path are read in bounded blocks, so a reader holds about one piece plus a
+fixed few MB; MAT v5 files are read whole by scipy (their bound is the file's size), as are
+bytes and file objects (already in memory, or read whole first).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from diagnostics.recordings._channels import ReadOptions
+from diagnostics.recordings._pieces import check_piece_size, sliced
+from diagnostics.recordings.file_io import read_recording, resolve_format
+from diagnostics.recordings.recording import Recording
+from diagnostics.recordings.sources import Source, describe, is_path
+
+
+def read_segments(source: Source, *, max_samples: int, format: str | None = None,
+                  name: str | None = None, topic: str | None = None, axis: str | None = None,
+                  sample_rate_hz: float | None = None, channel: str | int | None = None,
+                  tachometer_channel: str | int | None = None,
+                  units: str | None = None) -> Iterator[Recording]:
+    """The recording of a file as consecutive pieces of at most ``max_samples`` samples.
+
+    Parameters
+    ----------
+    source : str, path-like, bytes, bytearray, memoryview or binary file object
+        As for :func:`~diagnostics.recordings.file_io.read_recording`; only a path is read in
+        bounded memory (bytes are in memory already, a file object is read whole).
+    max_samples : int
+        Samples per piece, at least 3. Every piece has ``max_samples`` samples except the last
+        (shorter), or the last two when one sample would remain: ``max_samples - 1`` and 2 (a
+        record has at least 2 samples).
+    format, name, topic, axis, sample_rate_hz, channel, tachometer_channel, units
+        As for :func:`~diagnostics.recordings.file_io.read_recording`.
+
+    Returns
+    -------
+    iterator of Recording
+        The pieces in time order. Piece ``k`` starting at sample ``i`` has ``start_time_s`` =
+        the whole record's ``start_time_s + i / sample_rate_hz``.
+
+    Raises
+    ------
+    RecordingError
+        What :func:`~diagnostics.recordings.file_io.read_recording` raises, with the same
+        message: an unknown format, a missing file or ``max_samples`` below 3 (``supply=
+        "max_samples"``) when called; a fault in the file when the iteration reaches it (the
+        header, options and side file before the first piece).
+
+    Notes
+    -----
+    Memory: about ``max_samples`` x channels x 8 bytes for the piece being built plus the one
+    the caller holds, and a fixed few MB of file blocks (CSV and text 4 MiB blocks, MCAP one
+    chunk, WAV a memory map, MAT v7.3 and TDMS slices), independent of the file's length.
+    MAT v5 files are read whole (scipy cannot read part of one): there the bound is the file.
+    """
+    options = ReadOptions(sample_rate_hz, channel, tachometer_channel, units)
+    where = describe(source, name)
+    size = check_piece_size(max_samples, where)
+    fmt, source, where, options = resolve_format(source, format, name, topic, axis, options)
+    label = None if is_path(source) else where
+    if fmt == "csv":
+        from diagnostics.recordings.csv_format import iter_csv_segments
+
+        return iter_csv_segments(source, size, name=label)
+    return _whole_then_sliced(source, size, fmt, label, topic, axis, options)
+
+
+def _whole_then_sliced(source: Source, max_samples: int, fmt: str, label: str | None,
+                       topic: str | None, axis: str | None,
+                       options: ReadOptions) -> Iterator[Recording]:
+    """The pieces of a whole read (formats without a block reader, and in-memory sources)."""
+    record = read_recording(source, format=fmt, name=label, topic=topic, axis=axis,
+                            sample_rate_hz=options.sample_rate_hz, channel=options.channel,
+                            tachometer_channel=options.tachometer_channel, units=options.units)
+    yield from sliced(record, max_samples)
