@@ -77,6 +77,7 @@ from mcap.records import Channel, Schema
 from diagnostics.errors import RecordingError
 from diagnostics.recordings._decimal_text import format_batch_messages, parse_batch_message
 from diagnostics.recordings._mcap_writer import Compress, McapWriter
+from diagnostics.recordings._pieces import PieceCutter, sliced
 from diagnostics.recordings.atomic import atomic_files
 from diagnostics.recordings.recording import Recording, is_mesh_key, mesh_key_order
 from diagnostics.recordings.ros2_imu import (
@@ -815,3 +816,241 @@ def _read_imu(fh: BinaryIO, channel: Channel, axis: str, scenario: dict[str, Any
     messages = _guarded(reader.iter_decoded_messages(topics=[channel.topic]), where)
     return imu_recording((decoded for _, _, _, decoded in messages), channel.topic, axis,
                          scenario, ground_truth, where)
+
+
+# --- In pieces ---------------------------------------------------------------------------------
+
+def iter_mcap_segments(source: Source, max_samples: int, *, name: str | None = None,
+                       topic: str | None = None, axis: str | None = None) -> Iterator[Recording]:
+    """Consecutive pieces of an MCAP recording, read message by message.
+
+    Parameters
+    ----------
+    source : str, path-like, bytes, bytearray, memoryview or binary file object
+    max_samples : int
+        Samples per piece (>= 3; :mod:`diagnostics.recordings._pieces`).
+    name, topic, axis
+        As for :func:`read_mcap`.
+
+    Yields
+    ------
+    Recording
+        Pieces whose samples, concatenated, are :func:`read_mcap`'s, each with the record's
+        sample rate, scenario and ground truth.
+
+    Raises
+    ------
+    RecordingError
+        As :func:`read_mcap`, when the iteration reaches the fault. Each batch is checked as it
+        arrives (sample rate, continuity with the previous batch of its topic, finite samples),
+        with :func:`read_mcap`'s messages.
+
+    Notes
+    -----
+    JSON channels of a file with chunk indexes (every file :func:`write_mcap` writes) are read
+    in log-time order, a chunk at a time: the reader holds the chunks being merged and about
+    one piece. A file without a summary or chunk indexes, and a ROS 2 Imu channel (one sample
+    per message), are read whole and then cut.
+    """
+    where = describe(source, name)
+    if axis is not None and axis not in AXES:
+        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {axis!r})", where,
+                             supply="axis")
+    try:
+        with _opened(source, where) as fh:
+            _check_magic(fh, where)
+            yield from _segments_open(fh, max_samples, topic, axis, where)
+    except OSError as exc:
+        raise io_error(exc, where, "read") from None
+
+
+def _segments_open(fh: BinaryIO, max_samples: int, topic: str | None, axis: str | None,
+                   where: str) -> Iterator[Recording]:
+    reader = _call(lambda: make_reader(fh), where)
+    summary = _call(reader.get_summary, where)
+    if summary is None or not summary.chunk_indexes:
+        fh.seek(0)
+        yield from sliced(_read_open(fh, topic, axis, where), max_samples)
+        return
+    channels, schemas = dict(summary.channels), dict(summary.schemas)
+    chosen = _choose_channel(channels, schemas, topic, where)
+    scenario, ground_truth = _read_metadata(reader, where)
+    if chosen.message_encoding == "cdr":
+        fh.seek(0)
+        yield from sliced(_read_imu(fh, chosen, axis or DEFAULT_AXIS, scenario, ground_truth,
+                                    where), max_samples)
+        return
+    if axis is not None:
+        raise RecordingError(f"axis selects a component of a ROS 2 Imu channel; {chosen.topic} "
+                             "is a JSON sample channel", where, supply="axis")
+    roles = _companion_topics(channels, chosen.topic)
+    forces = mesh_key_order([r for r in roles.values() if r != "tachometer"])
+    order = [chosen.topic] + [t for t, r in roles.items() if r == "tachometer"] \
+        + [next(t for t, r in roles.items() if r == key) for key in forces]
+    counts = summary.statistics.channel_message_counts if summary.statistics else {}
+    for t in order:
+        if counts and not any(n for cid, n in counts.items()
+                              if cid in channels and channels[cid].topic == t):
+            raise RecordingError(f"topic {t} has no messages", where)
+    streams = {t: _TopicBatches(t, where) for t in order}
+    accel = streams[chosen.topic]
+    cutter: PieceCutter | None = None
+    unchecked = order[1:]  # companions whose clock is still to be compared with accel's
+    messages = _guarded(reader.iter_messages(topics=order, log_time_order=True), where)
+    for _, channel, message in messages:
+        stream = streams[channel.topic]
+        stream.add(message.data, message.log_time)
+        if accel.counts and unchecked:
+            for t in [t for t in unchecked if streams[t].counts]:
+                _same_clock(streams[t], accel, where)
+                unchecked.remove(t)
+        if cutter is None and accel.counts:
+            cutter = PieceCutter(max_samples, _piece_maker(accel, "tachometer_v" if
+                                 TOPIC_TACHOMETER in order[1:2] else None, forces,
+                                 scenario, ground_truth, where))
+        ready = min(s.available for s in streams.values())
+        if ready and cutter is not None:
+            yield from cutter.add(np.stack([s.take(ready) for s in [streams[t] for t in order]]))
+        elif max(s.available for s in streams.values()) > max_samples + _MAX_LAG:
+            _lagging(streams, order, where)
+    if not accel.counts:
+        raise RecordingError(f"topic {chosen.topic} has no messages", where)
+    for t in order[1:]:
+        if not streams[t].counts:
+            raise RecordingError(f"topic {t} has no messages", where)
+    if any(s.available for s in streams.values()):
+        _lagging(streams, order, where)
+    assert cutter is not None
+    yield from cutter.close()
+
+
+#: Samples one topic may run ahead of another before the reader calls their clocks different.
+_MAX_LAG = 1 << 20
+
+
+def _piece_maker(accel: _TopicBatches, tachometer: str | None, forces: list[str],
+                 scenario: dict[str, Any] | None, ground_truth: dict[str, Any] | None,
+                 where: str) -> Any:
+    """``make(channels, first)`` for the pieces (rows: acceleration, tachometer, forces)."""
+    rate = accel.rates[0]
+    start_s = accel.first_ns / 1e9
+
+    def make(rows: np.ndarray, first: int) -> Recording:
+        for row in rows:
+            row.flags.writeable = False
+        k = 2 if tachometer else 1
+        return Recording(
+            sample_rate_hz=rate,
+            start_time_s=start_s if first == 0 else start_s + first / rate,
+            acceleration_m_s2=rows[0],
+            tachometer_v=rows[1] if tachometer else None,
+            mesh_forces_n={key: rows[k + i] for i, key in enumerate(forces)},
+            scenario=scenario, ground_truth=ground_truth, source=where, format="mcap")
+
+    return make
+
+
+def _same_clock(stream: _TopicBatches, accel: _TopicBatches, where: str) -> None:
+    """A companion topic's first batch: the acceleration's rate and first sample."""
+    rate = accel.rates[0]
+    if abs(stream.rates[0] - rate) > 1e-9 * rate:
+        raise RecordingError(f"topic {stream.topic} is sampled at {stream.rates[0]!r} Hz but "
+                             f"{accel.topic} at {rate!r} Hz; channels must share one clock",
+                             where)
+    if abs(stream.first_ns - accel.first_ns) > 0.5e9 / rate:
+        raise RecordingError(f"topic {stream.topic} starts at {stream.first_ns / 1e9:.9f} s but "
+                             f"{accel.topic} at {accel.first_ns / 1e9:.9f} s; channels must "
+                             "cover the same samples", where)
+
+
+def _lagging(streams: dict[str, _TopicBatches], order: list[str], where: str) -> None:
+    """Refuse topics that do not cover the same samples (one has samples the other lacks)."""
+    accel = streams[order[0]]
+    for t in order[1:]:
+        s = streams[t]
+        if s.total != accel.total:
+            raise RecordingError(f"topic {t} has {s.total} samples from "
+                                 f"{s.first_ns / 1e9:.9f} s but {accel.topic} has "
+                                 f"{accel.total} from {accel.first_ns / 1e9:.9f} s; channels "
+                                 "must cover the same samples", where)
+
+
+class _TopicBatches:
+    """One topic's batches as they arrive, each checked against the previous one."""
+
+    def __init__(self, topic: str, where: str) -> None:
+        self.topic = topic
+        self.where = where
+        self.parts: list[np.ndarray] = []
+        self.available = 0
+        self.total = 0
+        self.first_ns = 0
+        self.rates: list[float] = []  # the first only, and
+        self.counts: list[int] = []  # the number of messages so far (len)
+        self.prev: tuple[int, int] | None = None  # previous batch's (start ns, count)
+
+    def _place(self, index: int, log_time: int) -> str:
+        return f"topic {self.topic}, message {index} (log time {log_time} ns)"
+
+    def add(self, data: bytes, log_time: int) -> None:
+        k = len(self.counts)
+        buf = np.frombuffer(data, dtype=np.uint8)
+        scratch = np.empty(buf.size // 2 + 1)
+        ok, sec, nsec, rate, count = parse_batch_message(buf, scratch, 0)
+        if ok:
+            samples = scratch[:count].copy()
+        else:
+            sec, nsec, rate, samples = _decode_json(data, self._place(k, log_time), self.where)
+            count = samples.size
+        start = int(sec) * 1_000_000_000 + int(nsec)
+        rate = float(rate)
+        if k == 0:
+            if not (math.isfinite(rate) and rate > 0):
+                raise RecordingError(f"{self._place(0, log_time)}: sample_rate_hz must be "
+                                     f"a positive number (given {rate!r})", self.where)
+            self.rates.append(rate)
+            self.first_ns = start
+        else:
+            first_rate = self.rates[0]
+            if abs(rate - first_rate) > 1e-9 * first_rate:
+                raise RecordingError(f"{self._place(k, log_time)}: sample_rate_hz is "
+                                     f"{rate!r} but the first message has {first_rate!r}; one "
+                                     "topic must keep one sample rate", self.where)
+            assert self.prev is not None
+            step_ns = 1e9 / first_rate
+            expected = self.prev[0] + self.prev[1] * step_ns
+            gap = start - expected
+            if abs(gap) > 0.5 * step_ns:
+                raise RecordingError(
+                    f"{self._place(k, log_time)}: the batch starts at {start / 1e9:.9f} s but "
+                    f"the previous one's {self.prev[1]} samples end at {expected / 1e9:.9f} s, "
+                    f"a {'gap' if gap > 0 else 'overlap'} of {abs(gap) / step_ns:.3g} samples; "
+                    "batches must follow each other within half a sample", self.where)
+        finite = np.isfinite(samples)
+        if not finite.all():
+            j = int(np.argmin(finite))
+            raise RecordingError(f"{self._place(k, log_time)}: sample {j} is "
+                                 f"{float(samples[j])!r}; every sample must be a finite number",
+                                 self.where)
+        self.prev = (start, int(count))
+        self.counts.append(int(count))
+        if count:
+            self.parts.append(samples)
+            self.available += int(count)
+            self.total += int(count)
+
+    def take(self, n: int) -> np.ndarray:
+        """The next ``n`` samples (``n <= available``)."""
+        out = []
+        need = n
+        while need:
+            head = self.parts[0]
+            if head.size <= need:
+                out.append(self.parts.pop(0))
+                need -= head.size
+            else:
+                out.append(head[:need])
+                self.parts[0] = head[need:]
+                need = 0
+        self.available -= n
+        return out[0] if len(out) == 1 else np.concatenate(out)

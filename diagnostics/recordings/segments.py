@@ -76,6 +76,10 @@ def read_segments(source: Source, *, max_samples: int, format: str | None = None
         from diagnostics.recordings.csv_format import iter_csv_segments
 
         return iter_csv_segments(source, size, name=label)
+    if fmt == "mcap":
+        from diagnostics.recordings.mcap_format import iter_mcap_segments
+
+        return iter_mcap_segments(source, size, name=label, topic=topic, axis=axis)
     return _whole_then_sliced(source, size, fmt, label, topic, axis, options)
 
 

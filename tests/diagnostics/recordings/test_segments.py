@@ -7,10 +7,13 @@ same refusals of a damaged file, wherever in the file the damage is.
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.writer import Writer
 
 from diagnostics.errors import RecordingError
 from diagnostics.recordings import Recording, csv_format, read_recording, read_segments, write_recording
@@ -126,3 +129,83 @@ def test_a_time_jump_at_a_read_block_boundary_is_refused(
     monkeypatch.setattr(csv_format, "READ_BLOCK_BYTES", 4096)
     with pytest.raises(RecordingError, match=rf"not uniform at row {rows_per_block + 1} "):
         list(read_segments(path, max_samples=500))
+
+
+def _json_mcap(path: Path, messages: list[tuple[str, int, dict]]) -> Path:
+    """An MCAP file of JSON batches (topic, log time ns, message) by the mcap library's
+    writer (chunked, indexed, with a summary)."""
+    with open(path, "wb") as fh:
+        writer = Writer(fh, chunk_size=2048)
+        writer.start()
+        schema = writer.register_schema("x", "jsonschema", b"{}")
+        ids: dict[str, int] = {}
+        for topic, log_time, message in messages:
+            if topic not in ids:
+                ids[topic] = writer.register_channel(topic, "json", schema)
+            writer.add_message(ids[topic], log_time=log_time, data=json.dumps(message).encode(),
+                               publish_time=log_time)
+        writer.finish()
+    return path
+
+
+def _batches(topic: str = "/accel", count: int = 6, size: int = 100,
+             rate: float = 1000.0) -> list[tuple[str, int, dict]]:
+    """``count`` contiguous batches of ``size`` samples at ``rate``."""
+    out = []
+    for k in range(count):
+        t_ns = round(k * size * 1e9 / rate)
+        samples = [math.sin(0.1 * (k * size + i)) for i in range(size)]
+        out.append((topic, t_ns, {"timestamp": {"sec": t_ns // 10**9, "nsec": t_ns % 10**9},
+                                  "sample_rate_hz": rate, "samples": samples}))
+    return out
+
+
+def _gap(messages: list) -> None:
+    messages[4][2]["timestamp"]["nsec"] += 100_000_000
+
+
+def _rate(messages: list) -> None:
+    messages[3][2]["sample_rate_hz"] = 2000.0
+
+
+def _nan(messages: list) -> None:
+    messages[5][2]["samples"][7] = float("nan")
+
+
+def _short_tachometer(messages: list) -> None:
+    messages.extend(_batches("/tachometer", count=4))
+
+
+@pytest.mark.parametrize("damage", [_gap, _rate, _nan, _short_tachometer])
+def test_damaged_mcap_is_refused_with_the_whole_reads_message(tmp_path: Path, damage) -> None:
+    """A lost batch, a changed rate, a NaN sample, a tachometer that stops early: each found
+    while reading piece by piece, in pieces that end before the damage, with the message the
+    whole read gives."""
+    messages = _batches()
+    damage(messages)
+    if damage is not _short_tachometer:
+        messages.extend(_batches("/tachometer"))
+    path = _json_mcap(tmp_path / "damaged.mcap", sorted(messages, key=lambda m: m[1]))
+    with pytest.raises(RecordingError) as whole:
+        read_recording(path)
+    with pytest.raises(RecordingError) as segmented:
+        list(read_segments(path, max_samples=150))
+    assert str(segmented.value) == str(whole.value)
+
+
+def test_mcap_pieces_with_mesh_forces_keep_every_channel(tmp_path: Path) -> None:
+    """Acceleration, tachometer and mesh forces of the writer's file come out piece by piece,
+    each channel in its place."""
+    record = _record(9_001)
+    rng = np.random.default_rng(5)
+    forces = {k: rng.standard_normal(record.n_samples) for k in ("sp1", "sp2", "rp1", "rp2")}
+    record = Recording(record.sample_rate_hz, record.start_time_s, record.acceleration_m_s2,
+                       record.tachometer_v, forces, SCENARIO, TRUTH)
+    path = tmp_path / "forces.mcap"
+    write_recording(record, path)
+    whole = read_recording(path)
+    pieces = list(read_segments(path, max_samples=2500))
+    assert_pieces_are_the_record(pieces, whole, 2500)
+    for key in forces:
+        np.testing.assert_array_equal(np.concatenate([p.mesh_forces_n[key] for p in pieces]),
+                                      whole.mesh_forces_n[key])
