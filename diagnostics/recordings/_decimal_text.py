@@ -687,21 +687,42 @@ def count_rows(buf: np.ndarray, line_end: int, content: bool, line_len: int,
         Line ends of lines with content (data rows), all line ends, the state after the block,
         and the index in ``buf`` at which a line grew longer than ``limit`` (-1 if none; the
         survey stops there).
+
+    Notes
+    -----
+    Once a line has content the rest of it is skipped by a search for its end alone, so the
+    cost is one comparison per byte (the blanks test runs only at the start of lines).
     """
     rows = 0
     lines = 0
-    for i in range(buf.size):
-        b = buf[i]
-        if b == line_end:
-            if content:
-                rows += 1
+    n = buf.size
+    i = 0
+    while i < n:
+        if not content:
+            b = buf[i]
+            if b == line_end:
+                lines += 1
+                line_len = 0
+                i += 1
+                continue
+            if b != 32 and b != 9 and b != 13 and b != 10:
+                content = True
+            line_len += 1
+            if line_len > limit:
+                return rows, lines, content, line_len, i
+            i += 1
+            continue
+        start = i
+        while i < n and buf[i] != line_end:
+            i += 1
+        before = line_len
+        line_len += i - start
+        if line_len > limit:  # its (limit + 1)-th byte is at start + limit - before
+            return rows, lines, content, limit + 1, start + limit - before
+        if i < n:
+            rows += 1
             lines += 1
             content = False
             line_len = 0
-            continue
-        line_len += 1
-        if line_len > limit:
-            return rows, lines, content, line_len, i
-        if b != 32 and b != 9 and b != 13 and b != 10:
-            content = True
+            i += 1
     return rows, lines, content, line_len, -1

@@ -66,7 +66,6 @@ from diagnostics.recordings._decimal_text import (
     ROWS_SLOW_FULL,
     ROWS_TRUNCATED,
     TWO53,
-    count_lines,
     count_rows,
     format_numbers,
     parse_rows,
@@ -475,22 +474,20 @@ class _CsvReader:
             offset += got
             total = carry + got
             at_eof = offset >= size or got == 0
-            cut = total
-            if not at_eof:
-                ends = np.flatnonzero(buf[:total] == 10)
-                if ends.size == 0:  # the survey refused such a line: the file grew since
-                    raise _long_line_error(row + 2, offset - total, bytes(buf[:4 * QUOTE_CHARS]),
-                                           self.where)
-                cut = int(ends[-1]) + 1
+            cut = total if at_eof else _after_last_line_end(buf[:total])
+            if cut == 0:  # the survey refused such a line: the file grew since
+                raise _long_line_error(row + 2, offset - total, bytes(buf[:4 * QUOTE_CHARS]),
+                                       self.where)
             block = buf[:cut]
-            out = np.empty((ncols, count_lines(block, 0) + 1))
+            n_lines = int(np.count_nonzero(block == 10))
+            out = np.empty((ncols, n_lines + 1))
             rows = self._parse(block, out, row, slow, at_eof)
             if blank_at is not None and (rows or not _blank(block)):
                 raise _structure_error(ROWS_BLANK, blank_at, 0, ncols, self.where)
             if rows:
                 self._check_time(out[self.time_column, :rows], row)
                 yield row, out[:, :rows]
-            if rows < count_lines(block, 0) and blank_at is None:
+            if rows < n_lines and blank_at is None:
                 blank_at = row + rows
             row += rows
             carry = total - cut
@@ -608,6 +605,20 @@ class _CsvReader:
             source=self.where,
             format="csv",
         )
+
+
+def _after_last_line_end(buf: np.ndarray) -> int:
+    """The index after the last LF in ``buf`` (0 if none), searched from the end."""
+    stop = buf.size
+    width = 4096
+    while stop > 0:
+        lo = max(0, stop - width)
+        ends = np.flatnonzero(buf[lo:stop] == 10)
+        if ends.size:
+            return lo + int(ends[-1]) + 1
+        stop = lo
+        width *= 8
+    return 0
 
 
 def _blank(block: np.ndarray) -> bool:
