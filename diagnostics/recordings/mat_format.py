@@ -142,4 +142,4 @@ def _stored_rate(data: dict[str, Any], rates: list[str], options: ReadOptions,
     if not (np.isfinite(value) and value > 0):
         raise RecordingError(f"variable {quoted(rates[0])} (the sample rate) is {value!r}; it "
                              "must be a positive number of Hz", where, supply="sample_rate_hz")
-    return agree_rate(value, options, where, f"variable {rates[0]!r}")
+    return agree_rate(value, options, where, f"variable {quoted(rates[0])}")

@@ -75,6 +75,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Schema
 
 from diagnostics.errors import RecordingError
+from diagnostics.recordings._channels import LISTED, QUOTE_CHARS, quoted
 from diagnostics.recordings._decimal_text import format_batch_messages, parse_batch_message
 from diagnostics.recordings._mcap_writer import Compress, McapWriter
 from diagnostics.recordings._pieces import PieceCutter, sliced
@@ -415,7 +416,7 @@ def read_mcap(source: Source, *, name: str | None = None, topic: str | None = No
     """
     where = describe(source, name)
     if axis is not None and axis not in AXES:
-        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {axis!r})", where,
+        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {quoted(axis)})", where,
                              supply="axis")
     try:
         with _opened(source, where) as fh:
@@ -468,7 +469,22 @@ def _check_magic(fh: BinaryIO, where: str) -> None:
 
 def _corrupt(exc: BaseException, where: str) -> RecordingError:
     return RecordingError(f"the MCAP file is corrupt or truncated ({type(exc).__name__}: "
-                          f"{exc})", where)
+                          f"{_bounded(exc)})", where)
+
+
+def _bounded(exc: BaseException) -> str:
+    """A library's reason, cut to 2 x :data:`QUOTE_CHARS` characters (it may quote bytes)."""
+    reason = str(exc)
+    return reason if len(reason) <= 2 * QUOTE_CHARS else reason[:2 * QUOTE_CHARS] + "..."
+
+
+def _topic_list(topics: Iterable[str]) -> str:
+    """Topics as messages list them: each quoted to :data:`QUOTE_CHARS`, at most
+    :data:`LISTED` of them."""
+    names = sorted(set(topics))
+    shown = [t if len(t) <= QUOTE_CHARS else quoted(t) for t in names[:LISTED]]
+    more = len(names) - LISTED
+    return (", ".join(shown) + (f" and {more} more" if more > 0 else "")) or "none"
 
 
 def _guarded(items: Iterable[Any], where: str) -> Iterator[Any]:
@@ -530,17 +546,18 @@ def _choose_channel(channels: dict[int, Channel], schemas: dict[int, Schema],
                     topic: str | None, where: str) -> Channel:
     """The acceleration channel: ``topic``, else ``/accel``, else the first ROS 2 Imu channel."""
     ordered = [channels[k] for k in sorted(channels)]
-    present = ", ".join(sorted({c.topic for c in ordered})) or "none"
+    present = _topic_list(c.topic for c in ordered)
     if topic is not None:
         matches = [c for c in ordered if c.topic == topic]
         if not matches:
-            raise RecordingError(f"no topic {topic!r} in the file; topics present: {present}",
+            raise RecordingError(f"no topic {quoted(topic)} in the file; topics present: {present}",
                                  where, supply="topic")
         usable = [c for c in matches if c.message_encoding == "json" or is_imu(c, schemas)]
         if not usable:
             schema = schemas.get(matches[0].schema_id)
-            raise RecordingError(f"topic {topic} carries {matches[0].message_encoding!r} "
-                                 f"messages of schema {schema.name if schema else 'none'!r}; "
+            raise RecordingError(f"topic {quoted(topic)} carries "
+                                 f"{quoted(matches[0].message_encoding)} messages of schema "
+                                 f"{quoted(schema.name if schema else 'none')}; "
                                  "readable are JSON sample channels and "
                                  f"{IMU_TYPES[0]}", where, supply="topic")
         return usable[0]
@@ -854,7 +871,7 @@ def iter_mcap_segments(source: Source, max_samples: int, *, name: str | None = N
     """
     where = describe(source, name)
     if axis is not None and axis not in AXES:
-        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {axis!r})", where,
+        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {quoted(axis)})", where,
                              supply="axis")
     try:
         with _opened(source, where) as fh:

@@ -169,7 +169,8 @@ def check_format(format: str, where: str, formats: tuple[str, ...] | None = None
     formats = tuple(EXTENSIONS.values()) if formats is None else formats
     if format not in formats:
         names = ", ".join(map(repr, formats[:-1])) + f" and {formats[-1]!r}"
-        raise RecordingError(f"unknown recording format {format!r}; the formats are {names}",
+        shown = repr(format) if len(repr(format)) <= 42 else repr(format)[:40] + "..."
+        raise RecordingError(f"unknown recording format {shown}; the formats are {names}",
                              where, supply="format")
     return format
 

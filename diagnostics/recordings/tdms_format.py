@@ -89,7 +89,7 @@ def read_tdms(source: Source, *, name: str | None = None,
                 raise RecordingError(f"channel {quoted(accel)} has wf_increment {step!r}; a "
                                      "sample period must be a positive number of seconds", where,
                                      supply="sample_rate_hz")
-            rate = agree_rate(1.0 / step, options, where, f"wf_increment of {accel!r}")
+            rate = agree_rate(1.0 / step, options, where, f"wf_increment of {quoted(accel)}")
     return build(where, "tdms", rate, channels, options, what="channel", label=label)
 
 

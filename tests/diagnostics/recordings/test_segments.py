@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -209,3 +212,100 @@ def test_mcap_pieces_with_mesh_forces_keep_every_channel(tmp_path: Path) -> None
     for key in forces:
         np.testing.assert_array_equal(np.concatenate([p.mesh_forces_n[key] for p in pieces]),
                                       whole.mesh_forces_n[key])
+
+
+# --- Bounded refusals ------------------------------------------------------------------------
+
+#: Peak memory allowed to refuse a 1 GB file, bytes (the interpreter with numpy, numba and the
+#: kernels is about 200 MB of it).
+REFUSAL_PEAK_BYTES = 500 * 2**20
+
+_CHILD = """
+import sys
+from diagnostics.errors import RecordingError
+from diagnostics.recordings import read_recording, read_segments
+path, how = sys.argv[1], sys.argv[2]
+try:
+    if how == "whole":
+        read_recording(path)
+    else:
+        for _ in read_segments(path, max_samples=1 << 16):
+            pass
+    print("accepted")
+except RecordingError as exc:
+    print(str(exc))
+status = open("/proc/self/status").read()
+print(int(status.split("VmHWM:")[1].split()[0]) * 1024)
+"""
+
+
+def _sparse(path: Path, head: bytes, size: int, tail: bytes = b"") -> Path:
+    """``head``, NUL bytes up to ``size``, then ``tail``: a hole in the file, no disk writes."""
+    with open(path, "wb") as fh:
+        fh.write(head)
+        fh.truncate(size)
+        if tail:
+            fh.seek(size)
+            fh.write(tail)
+    return path
+
+
+def _refuse_in_child(path: Path, how: str) -> tuple[str, int]:
+    """(error message, peak resident memory in bytes) of reading ``path`` in a fresh
+    interpreter, so that the peak is this read's alone."""
+    root = Path(__file__).resolve().parents[3]
+    result = subprocess.run([sys.executable, "-c", _CHILD, str(path), how], cwd=root,
+                            env={**os.environ, "PYTHONPATH": str(root)}, capture_output=True,
+                            text=True, timeout=120, check=True)
+    message, peak = result.stdout.strip().rsplit("\n", 1)
+    return message, int(peak)
+
+
+@pytest.mark.parametrize("how", ["whole", "segments"])
+def test_a_header_then_a_gigabyte_of_nul_bytes_is_refused_in_bounded_memory(
+        tmp_path: Path, how: str) -> None:
+    """A valid header followed by 1 GB of NUL bytes (a disk that lost its data) is refused
+    by its second line, within 500 MB, with at most 40 of the bytes quoted; reading it whole
+    used to take 10.7 GB."""
+    path = _sparse(tmp_path / "nul.csv", b"time_s,acceleration_m_s2,tachometer_v\n", 2**30)
+    message, peak = _refuse_in_child(path, how)
+    assert message.startswith(f"{path}: line 2 (from byte 38) is longer than")
+    assert "\\x00" * 40 + "'" in message and "\\x00" * 41 not in message
+    assert len(message) < 500
+    assert peak < REFUSAL_PEAK_BYTES, peak
+
+
+def test_a_300_mb_cell_is_refused_with_a_bounded_message(tmp_path: Path) -> None:
+    """One cell of 300 MB inside a row (between valid cells and rows): refused by its line,
+    in bounded memory, quoting 40 characters of it."""
+    head = b"time_s,acceleration_m_s2\n0.000,1.0\n0.001,"
+    path = _sparse(tmp_path / "cell.csv", head, 300 * 2**20, b",2.0\n0.002,3.0\n")
+    message, peak = _refuse_in_child(path, "segments")
+    assert message.startswith(f"{path}: line 3 (from byte {len(head) - 6}) is longer than")
+    assert len(message) < 500
+    assert peak < REFUSAL_PEAK_BYTES, peak
+
+
+@pytest.mark.parametrize("cell", ["x" * 5000, "9" * 5000, "1e" + "9" * 2000, " " * 3000 + "z" * 100])
+def test_a_long_bad_cell_is_quoted_to_40_characters(tmp_path: Path, cell: str) -> None:
+    """A cell of thousands of characters (shorter than a read block) is named by row and
+    column, 40 characters of it quoted, by the whole read and the segmented one alike."""
+    path = tmp_path / "long.csv"
+    path.write_text(f"time_s,acceleration_m_s2\n0.000,1.0\n0.001,{cell}\n0.002,3.0\n")
+    with pytest.raises(RecordingError, match=r"row 2 \(line 3\), column 2") as whole:
+        read_recording(path)
+    with pytest.raises(RecordingError) as segmented:
+        list(read_segments(path, max_samples=3))
+    assert str(segmented.value) == str(whole.value)
+    assert len(whole.value.reason) < 200
+    assert cell.strip()[:40] in whole.value.reason and cell.strip()[:41] not in whole.value.reason
+
+
+def test_a_long_column_name_is_quoted_to_40_characters(tmp_path: Path) -> None:
+    """An unknown column named by a 100 kB string is refused quoting 40 characters of it."""
+    path = tmp_path / "header.csv"
+    path.write_text("time_s,acceleration_m_s2," + "q" * 100_000 + "\n0,1,2\n0.001,1,2\n")
+    with pytest.raises(RecordingError, match=r"unknown column 'q{40}'\.\.\. \(100000 characters"
+                                             r"\) \(column 3 of the header\)") as err:
+        read_recording(path)
+    assert len(err.value.reason) < 400
