@@ -15,13 +15,14 @@ from __future__ import annotations
 import io
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from diagnostics.errors import RecordingError
+from diagnostics.recordings._pieces import piece_bounds
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, buffer_of, is_bytes, is_path
 
@@ -165,18 +166,20 @@ def choose(candidates: Mapping[str, int], wanted: str | int | None, option: str,
 
 
 def finite_samples(values: np.ndarray, name: str, where: str, *, row_offset: int | None = None,
-                   what: str = "channel") -> np.ndarray:
+                   what: str = "channel", first: int = 0) -> np.ndarray:
     """``values`` as 1-D float64, refusing NaN and infinities by channel name and position.
 
-    ``row_offset`` (text files) turns a sample index into a line number in the message.
+    ``row_offset`` (text files) turns a sample index into a line number in the message;
+    ``first`` is the index of ``values[0]`` in the channel (a piece of it).
     """
     arr = np.asarray(values, dtype=np.float64).reshape(-1)
     finite = np.isfinite(arr)
     if not finite.all():
         i = int(np.argmin(finite))
-        at = f"line {i + row_offset}" if row_offset is not None else f"sample index {i}"
-        raise RecordingError(f"{what} {quoted(name)} has a non-finite value ({float(arr[i])!r}) at {at}; "
-                             "every sample must be a finite number", where)
+        at = f"line {first + i + row_offset}" if row_offset is not None \
+            else f"sample index {first + i}"
+        raise RecordingError(f"{what} {quoted(name)} has a non-finite value ({float(arr[i])!r}) "
+                             f"at {at}; every sample must be a finite number", where)
     return arr
 
 
@@ -223,6 +226,52 @@ def rate_from_time(time: np.ndarray, name: str, given: float | None, where: str)
     return rate
 
 
+@dataclass(frozen=True)
+class Choice:
+    """The channels of a file chosen for a record, and its checked rate and unit factor."""
+
+    accel: str
+    tach: str | None
+    rate: float
+    factor: float
+    n_samples: int
+
+
+def choose_channels(where: str, rate: float | None, sizes: Mapping[str, int],
+                    options: ReadOptions, *, what: str) -> Choice:
+    """The acceleration and tachometer among the candidates, the rate and the unit factor,
+    checked before any sample is read (:func:`build`'s checks but finiteness).
+
+    Raises
+    ------
+    RecordingError
+        As :func:`build`: no or several candidates, an unknown choice, unknown units, no rate,
+        the same channel chosen twice, channels of different lengths, fewer than 2 samples.
+    """
+    accel = choose(sizes, options.channel, "channel", what, where)
+    tach = choose(sizes, options.tachometer_channel, "tachometer_channel", what, where)
+    factor = unit_factor(options.units, where)
+    if rate is None:
+        if options.sample_rate_hz is None:
+            raise RecordingError(f"the file does not say its sample rate; give sample_rate_hz "
+                                 f"for {what} {quoted(accel)}", where,
+                                 supply="sample_rate_hz")
+        rate = check_rate(options.sample_rate_hz, where)
+    assert accel is not None
+    if tach is not None:
+        if tach == accel:
+            raise RecordingError(f"{what} {quoted(accel)} is chosen as both the acceleration "
+                                 "and the tachometer", where, supply="tachometer_channel")
+        if sizes[tach] != sizes[accel]:
+            raise RecordingError(f"tachometer {what} {quoted(tach)} has {sizes[tach]} samples "
+                                 f"but {quoted(accel)} has {sizes[accel]}; they must share "
+                                 "one sample clock", where, supply="tachometer_channel")
+    if sizes[accel] < 2:
+        raise RecordingError(f"{what} {quoted(accel)} has {sizes[accel]} sample(s); a record "
+                             "needs at least 2 samples", where)
+    return Choice(accel, tach, rate, factor, sizes[accel])
+
+
 def build(where: str, fmt: str, rate: float | None, channels: Mapping[str, np.ndarray],
           options: ReadOptions, *, what: str, label: str | None = None,
           row_offset: int | None = None, start_time_s: float = 0.0) -> Recording:
@@ -245,36 +294,53 @@ def build(where: str, fmt: str, rate: float | None, channels: Mapping[str, np.nd
         :attr:`Recording.source` (None for a path: ``where``).
     """
     sizes = {name: int(np.size(values)) for name, values in channels.items()}
-    accel_name = choose(sizes, options.channel, "channel", what, where)
-    tach_name = choose(sizes, options.tachometer_channel, "tachometer_channel", what, where)
-    factor = unit_factor(options.units, where)
-    if rate is None:
-        if options.sample_rate_hz is None:
-            raise RecordingError(f"the file does not say its sample rate; give sample_rate_hz "
-                                 f"for {what} {quoted(accel_name)}", where,
-                                 supply="sample_rate_hz")
-        rate = check_rate(options.sample_rate_hz, where)
-    assert accel_name is not None
-    accel = finite_samples(channels[accel_name], accel_name, where, row_offset=row_offset,
-                           what=what) * factor
+    choice = choose_channels(where, rate, sizes, options, what=what)
+    return _piece(where, fmt, choice, channels[choice.accel],
+                  None if choice.tach is None else channels[choice.tach], 0, what=what,
+                  label=label, row_offset=row_offset, start_time_s=start_time_s)
+
+
+def build_pieces(where: str, fmt: str, rate: float | None, sizes: Mapping[str, int],
+                 load: Callable[[str, int, int], np.ndarray], options: ReadOptions,
+                 max_samples: int, *, what: str, label: str | None = None,
+                 start_time_s: float = 0.0) -> Iterator[Recording]:
+    """The record of the chosen channels as consecutive pieces, each loaded when reached.
+
+    Parameters
+    ----------
+    sizes : mapping of str to int
+        Every candidate channel's length, in the file's order.
+    load : callable
+        ``load(name, first, stop)``: samples ``first:stop`` of a channel (any numeric dtype;
+        integer PCM already scaled).
+    max_samples : int
+        Samples per piece (:func:`~diagnostics.recordings._pieces.piece_bounds`).
+    where, fmt, rate, options, what, label, start_time_s
+        As for :func:`build`, whose checks and messages these are (finiteness piece by
+        piece, the sample index counted from the start of the record).
+    """
+    choice = choose_channels(where, rate, sizes, options, what=what)
+    for first, stop in piece_bounds(choice.n_samples, max_samples):
+        tach = None if choice.tach is None else load(choice.tach, first, stop)
+        yield _piece(where, fmt, choice, load(choice.accel, first, stop), tach, first,
+                     what=what, label=label, row_offset=None, start_time_s=start_time_s)
+
+
+def _piece(where: str, fmt: str, choice: Choice, accel_values: np.ndarray,
+           tach_values: np.ndarray | None, first: int, *, what: str, label: str | None,
+           row_offset: int | None, start_time_s: float) -> Recording:
+    """The record (or the piece from sample ``first``) of the chosen channels' samples."""
+    accel = finite_samples(accel_values, choice.accel, where, row_offset=row_offset,
+                           what=what, first=first) * choice.factor
     tach = None
-    if tach_name is not None:
-        if tach_name == accel_name:
-            raise RecordingError(f"{what} {quoted(accel_name)} is chosen as both the acceleration "
-                                 "and the tachometer", where, supply="tachometer_channel")
-        tach = finite_samples(channels[tach_name], tach_name, where, row_offset=row_offset,
-                              what=what)
-        if tach.size != accel.size:
-            raise RecordingError(f"tachometer {what} {quoted(tach_name)} has {tach.size} samples "
-                                 f"but {quoted(accel_name)} has {accel.size}; they must share "
-                                 "one sample clock", where, supply="tachometer_channel")
-    if accel.size < 2:
-        raise RecordingError(f"{what} {quoted(accel_name)} has {accel.size} sample(s); a record "
-                             "needs at least 2 samples", where)
-    accel.flags.writeable = False
-    if tach is not None:
+    if tach_values is not None:
+        assert choice.tach is not None
+        tach = finite_samples(tach_values, choice.tach, where, row_offset=row_offset,
+                              what=what, first=first)
         tach.flags.writeable = False
-    return Recording(rate, start_time_s, accel, tach, {}, None, None,
+    accel.flags.writeable = False
+    start = start_time_s if first == 0 else start_time_s + first / choice.rate
+    return Recording(choice.rate, start, accel, tach, {}, None, None,
                      where if label is None else label, fmt)
 
 

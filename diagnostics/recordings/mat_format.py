@@ -13,6 +13,7 @@ column appears to HDF5 as shape ``(1, N)``.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -23,10 +24,12 @@ from diagnostics.recordings._channels import (
     agree_rate,
     as_file,
     build,
+    build_pieces,
     choose,
     library_error,
     quoted,
 )
+from diagnostics.recordings._pieces import sliced
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, describe, head_of, is_path
 
@@ -103,18 +106,7 @@ def _read_v73(fh: Any, where: str, label: str | None, options: ReadOptions) -> R
 
     try:
         with h5py.File(fh, "r") as f:
-            vectors: dict[str, int] = {}
-            rates: list[str] = []
-            for key, item in f.items():
-                cls = item.attrs.get("MATLAB_class", b"")
-                cls = cls.decode() if isinstance(cls, bytes) else str(cls)
-                if not isinstance(item, h5py.Dataset) or cls not in _NUMERIC:
-                    continue
-                shape = item.shape
-                if len(shape) == 2 and min(shape) == 1 and max(shape) >= 2:
-                    vectors[key] = int(np.prod(shape))
-                elif int(np.prod(shape)) == 1 and key.lower() in RATE_NAMES:
-                    rates.append(key)
+            vectors, rates = _v73_variables(f)
             chosen = _chosen_names(vectors, options, where)
             data = {n: np.asarray(f[n][()]) for n in chosen + rates[:1]}
     except RecordingError:
@@ -124,6 +116,70 @@ def _read_v73(fh: Any, where: str, label: str | None, options: ReadOptions) -> R
     rate = _stored_rate(data, rates, options, where)
     channels = {n: (data[n] if n in data else np.empty(size)) for n, size in vectors.items()}
     return build(where, "mat", rate, channels, options, what="variable", label=label)
+
+
+def _v73_variables(f: Any) -> tuple[dict[str, int], list[str]]:
+    """The candidate vectors (name -> length) and rate scalars of an open v7.3 file."""
+    import h5py
+
+    vectors: dict[str, int] = {}
+    rates: list[str] = []
+    for key, item in f.items():
+        cls = item.attrs.get("MATLAB_class", b"")
+        cls = cls.decode() if isinstance(cls, bytes) else str(cls)
+        if not isinstance(item, h5py.Dataset) or cls not in _NUMERIC:
+            continue
+        shape = item.shape
+        if len(shape) == 2 and min(shape) == 1 and max(shape) >= 2:
+            vectors[key] = int(np.prod(shape))
+        elif int(np.prod(shape)) == 1 and key.lower() in RATE_NAMES:
+            rates.append(key)
+    return vectors, rates
+
+
+def iter_mat_segments(source: Source, max_samples: int, *, name: str | None = None,
+                      options: ReadOptions | None = None) -> Iterator[Recording]:
+    """Consecutive pieces of a MATLAB recording (:func:`read_mat`'s checks and messages).
+
+    A v7.3 file given by path is read a piece at a time (``h5py`` dataset slices: HDF5 reads
+    only the chunks a slice touches). A v5 file is read whole by :func:`scipy.io.loadmat`,
+    which cannot read part of a variable, and then cut: its memory bound is the file's size.
+    Bytes and file objects are read whole too.
+    """
+    options = options or ReadOptions()
+    where = describe(source, name)
+    head = head_of(source, where)
+    if not is_path(source) or not (head.startswith(MAT73_TEXT) or head.startswith(HDF5_MAGIC)):
+        yield from sliced(read_mat(source, name=name, options=options), max_samples)
+        return
+    import h5py
+
+    try:
+        f = h5py.File(source, "r")
+    except Exception as exc:  # noqa: BLE001 - as in _read_v73
+        raise library_error(exc, where, "MATLAB v7.3 (HDF5)") from None
+    with f:
+        try:
+            vectors, rates = _v73_variables(f)
+            _chosen_names(vectors, options, where)  # its errors before the rate's, as read_mat
+            data = {n: np.asarray(f[n][()]) for n in rates[:1]}
+        except RecordingError:
+            raise
+        except Exception as exc:  # noqa: BLE001
+            raise library_error(exc, where, "MATLAB v7.3 (HDF5)") from None
+        rate = _stored_rate(data, rates, options, where)
+
+        def load(variable: str, first: int, stop: int) -> np.ndarray:
+            dataset = f[variable]
+            try:
+                if dataset.shape[0] == 1:
+                    return np.asarray(dataset[0, first:stop])
+                return np.asarray(dataset[first:stop, 0])
+            except Exception as exc:  # noqa: BLE001
+                raise library_error(exc, where, "MATLAB v7.3 (HDF5)") from None
+
+        yield from build_pieces(where, "mat", rate, vectors, load, options, max_samples,
+                                what="variable")
 
 
 def _chosen_names(vectors: dict[str, int], options: ReadOptions, where: str) -> list[str]:

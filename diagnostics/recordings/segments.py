@@ -18,6 +18,7 @@ bytes and file objects (already in memory, or read whole first).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Iterator
 
 from diagnostics.recordings._channels import ReadOptions
@@ -80,7 +81,11 @@ def read_segments(source: Source, *, max_samples: int, format: str | None = None
         from diagnostics.recordings.mcap_format import iter_mcap_segments
 
         return iter_mcap_segments(source, size, name=label, topic=topic, axis=axis)
-    return _whole_then_sliced(source, size, fmt, label, topic, axis, options)
+    module = importlib.import_module(f"diagnostics.recordings.{fmt}_format")
+    reader = getattr(module, f"iter_{fmt}_segments", None)
+    if reader is None:
+        return _whole_then_sliced(source, size, fmt, label, topic, axis, options)
+    return reader(source, size, name=label, options=options)
 
 
 def _whole_then_sliced(source: Source, max_samples: int, fmt: str, label: str | None,

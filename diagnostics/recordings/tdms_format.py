@@ -12,6 +12,7 @@ import contextlib
 import logging
 import threading
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -21,10 +22,12 @@ from diagnostics.recordings._channels import (
     agree_rate,
     as_file,
     build,
+    build_pieces,
     choose,
     library_error,
     quoted,
 )
+from diagnostics.recordings._pieces import sliced
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, describe, head_of, is_path
 
@@ -80,17 +83,77 @@ def read_tdms(source: Source, *, name: str | None = None,
         raise library_error(exc, where, "TDMS") from None
     sizes = {k: v.size for k, v in channels.items()}
     accel = choose(sizes, options.channel, "channel", "channel", where)
-    rate = None
-    if accel is not None:
-        increment = found[accel].properties.get("wf_increment")
-        if increment is not None:
-            step = float(increment)
-            if not (np.isfinite(step) and step > 0):
-                raise RecordingError(f"channel {quoted(accel)} has wf_increment {step!r}; a "
-                                     "sample period must be a positive number of seconds", where,
-                                     supply="sample_rate_hz")
-            rate = agree_rate(1.0 / step, options, where, f"wf_increment of {quoted(accel)}")
+    rate = _increment_rate(found, accel, options, where)
     return build(where, "tdms", rate, channels, options, what="channel", label=label)
+
+
+def _increment_rate(found: dict[str, Any], accel: str | None, options: ReadOptions,
+                    where: str) -> float | None:
+    """The rate the acceleration channel's ``wf_increment`` (s) gives, or None."""
+    if accel is None:
+        return None
+    increment = found[accel].properties.get("wf_increment")
+    if increment is None:
+        return None
+    step = float(increment)
+    if not (np.isfinite(step) and step > 0):
+        raise RecordingError(f"channel {quoted(accel)} has wf_increment {step!r}; a "
+                             "sample period must be a positive number of seconds", where,
+                             supply="sample_rate_hz")
+    return agree_rate(1.0 / step, options, where, f"wf_increment of {quoted(accel)}")
+
+
+def iter_tdms_segments(source: Source, max_samples: int, *, name: str | None = None,
+                       options: ReadOptions | None = None) -> Iterator[Recording]:
+    """Consecutive pieces of a TDMS recording (:func:`read_tdms`'s checks and messages).
+
+    A path is opened with :meth:`nptdms.TdmsFile.open`, which reads the segments' metadata
+    only; each piece's samples are read with ``channel.read_data(offset, length)``. Bytes and
+    file objects are read whole and cut.
+    """
+    from nptdms import TdmsFile
+
+    options = options or ReadOptions()
+    where = describe(source, name)
+    if not is_path(source):
+        yield from sliced(read_tdms(source, name=name, options=options), max_samples)
+        return
+    head = head_of(source, where)
+    if not head.startswith(TDMS_MAGIC):
+        raise RecordingError(f"not a TDMS file: it starts with {quoted(head[:8])}, not "
+                             f"{TDMS_MAGIC!r}", where)
+    try:
+        with _library_warnings() as warned:
+            tdms = TdmsFile.open(source)
+        if warned:
+            tdms.close()
+            raise RecordingError(f"not a readable TDMS file (truncated?): {warned[0][:80]}",
+                                 where)
+    except RecordingError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - as in read_tdms
+        raise library_error(exc, where, "TDMS") from None
+    with tdms:
+        found = {f"{g.name}/{c.name}": c for g in tdms.groups() for c in g.channels()}
+        sizes = {key: len(c) for key, c in found.items()
+                 if c.dtype is not None and np.issubdtype(c.dtype, np.number) and len(c) >= 2}
+        accel = choose(sizes, options.channel, "channel", "channel", where)
+        rate = _increment_rate(found, accel, options, where)
+
+        def load(key: str, first: int, stop: int) -> np.ndarray:
+            try:
+                with _library_warnings() as short:
+                    data = np.asarray(found[key].read_data(first, stop - first))
+            except Exception as exc:  # noqa: BLE001
+                raise library_error(exc, where, "TDMS") from None
+            if short or data.size != stop - first:
+                raise RecordingError("not a readable TDMS file (truncated?): channel "
+                                     f"{quoted(key)} holds {data.size} of the samples "
+                                     f"{first}..{stop - 1}", where)
+            return data
+
+        yield from build_pieces(where, "tdms", rate, sizes, load, options, max_samples,
+                                what="channel")
 
 
 class _Collect(logging.Handler):

@@ -9,6 +9,7 @@ to m/s^2 (a recorder's full scale is the user's to give, e.g. through ``units="g
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -18,9 +19,11 @@ from diagnostics.recordings._channels import (
     agree_rate,
     as_file,
     build,
+    build_pieces,
     library_error,
     quoted,
 )
+from diagnostics.recordings._pieces import sliced
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, describe, head_of, is_path
 
@@ -65,7 +68,14 @@ def read_wav(source: Source, *, name: str | None = None,
             rate, data = wavfile.read(fh)
     except Exception as exc:  # noqa: BLE001 - scipy raises ValueError, EOFError, warnings ...
         raise library_error(exc, where, "WAV") from None
-    data = np.asarray(data)
+    columns = _scaled(np.asarray(data))
+    channels = {str(i): columns[:, i] for i in range(columns.shape[1])}
+    rate = agree_rate(float(rate), options, where, "header")
+    return build(where, "wav", rate, channels, options, what="channel", label=label)
+
+
+def _scaled(data: np.ndarray) -> np.ndarray:
+    """Frames (frame, channel) as float64: integer PCM scaled to [-1, 1), floats as they are."""
     if data.dtype.kind == "u":
         half = 2.0 ** (8 * data.dtype.itemsize - 1)
         samples = (data.astype(np.float64) - half) / half
@@ -73,7 +83,55 @@ def read_wav(source: Source, *, name: str | None = None,
         samples = data.astype(np.float64) / 2.0 ** (8 * data.dtype.itemsize - 1)
     else:
         samples = data.astype(np.float64)
-    columns = samples.reshape(samples.shape[0], -1)
-    channels = {str(i): columns[:, i] for i in range(columns.shape[1])}
+    return samples.reshape(samples.shape[0], -1)
+
+
+def iter_wav_segments(source: Source, max_samples: int, *, name: str | None = None,
+                      options: ReadOptions | None = None) -> Iterator[Recording]:
+    """Consecutive pieces of a WAV recording (:func:`read_wav`'s checks and messages).
+
+    A path is mapped by :func:`scipy.io.wavfile.read` (``mmap=True``), which finds the data
+    chunk and its layout without reading it; each piece's frames are then read from the file
+    at their offset (``numpy.fromfile``), so memory holds one piece, not the file's pages.
+    Bytes, file objects and layouts scipy cannot map (24-bit PCM) are read whole and cut.
+    """
+    from scipy.io import wavfile
+
+    options = options or ReadOptions()
+    where = describe(source, name)
+    if not is_path(source):
+        yield from sliced(read_wav(source, name=name, options=options), max_samples)
+        return
+    head = head_of(source, where)
+    if not is_wav(head):
+        raise RecordingError(f"not a WAV file: it starts with {quoted(head[:12])}, not "
+                             "RIFF....WAVE", where)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", wavfile.WavFileWarning)
+            rate, mapped = wavfile.read(source, mmap=True)
+        offset, dtype, shape = int(mapped.offset), mapped.dtype, mapped.shape
+        del mapped  # closes the map
+    except ValueError as exc:
+        if "mmap" not in str(exc):
+            raise library_error(exc, where, "WAV") from None
+        yield from sliced(read_wav(source, name=name, options=options), max_samples)
+        return
+    except Exception as exc:  # noqa: BLE001 - as in read_wav
+        raise library_error(exc, where, "WAV") from None
+    n_frames = shape[0]
+    n_channels = 1 if len(shape) == 1 else shape[1]
     rate = agree_rate(float(rate), options, where, "header")
-    return build(where, "wav", rate, channels, options, what="channel", label=label)
+    frames: dict[tuple[int, int], np.ndarray] = {}
+
+    def load(channel: str, first: int, stop: int) -> np.ndarray:
+        if (first, stop) not in frames:
+            frames.clear()  # the acceleration's and tachometer's frames are the same read
+            raw = np.fromfile(source, dtype=dtype, count=(stop - first) * n_channels,
+                              offset=offset + first * n_channels * dtype.itemsize)
+            frames[first, stop] = _scaled(raw.reshape(stop - first, n_channels))
+        return frames[first, stop][:, int(channel)]
+
+    sizes = {str(i): n_frames for i in range(n_channels)}
+    yield from build_pieces(where, "wav", rate, sizes, load, options, max_samples,
+                            what="channel")

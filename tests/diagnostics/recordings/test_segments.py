@@ -309,3 +309,133 @@ def test_a_long_column_name_is_quoted_to_40_characters(tmp_path: Path) -> None:
                                              r"\) \(column 3 of the header\)") as err:
         read_recording(path)
     assert len(err.value.reason) < 400
+
+
+# --- Acquisition formats, written by their own libraries -------------------------------------
+
+def _signals(n: int = 5003) -> tuple[np.ndarray, np.ndarray]:
+    """A noisy acceleration and a 0/5 V pulse train, every acceleration sample distinct."""
+    rng = np.random.default_rng(11)
+    return rng.standard_normal(n), np.where(np.arange(n) % 97 < 3, 5.0, 0.0)
+
+
+def _wav_int16(path: Path) -> dict:
+    from scipy.io import wavfile
+
+    accel, tach = _signals()
+    frames = np.stack([accel / 8, tach / 8], axis=1)
+    wavfile.write(path.with_suffix(".wav"), 25_600, (frames * 32767).astype(np.int16))
+    return {"channel": 0, "tachometer_channel": 1, "units": "g"}
+
+
+def _wav_float(path: Path) -> dict:
+    from scipy.io import wavfile
+
+    wavfile.write(path.with_suffix(".wav"), 25_600, _signals()[0].astype(np.float32))
+    return {}
+
+
+def _mat_v5(path: Path) -> dict:
+    import scipy.io
+
+    accel, tach = _signals()
+    scipy.io.savemat(path.with_suffix(".mat"), {"vib": accel[:, None], "tach": tach[:, None],
+                                                "fs": 25_600.0})
+    return {"channel": "vib", "tachometer_channel": "tach"}
+
+
+def _mat_v73(path: Path) -> dict:
+    import h5py
+
+    accel, tach = _signals()
+    with h5py.File(path.with_suffix(".mat"), "w", userblock_size=512) as f:
+        # MATLAB stores an N x 1 column as HDF5 shape (1, N); chunked as MATLAB writes it.
+        for key, data in (("vib", accel[None, :]), ("tach", tach[:, None])):
+            f.create_dataset(key, data=data, chunks=True).attrs["MATLAB_class"] = \
+                np.bytes_("double")
+    with open(path.with_suffix(".mat"), "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file".ljust(128, b" "))
+    return {"channel": "vib", "tachometer_channel": "tach", "sample_rate_hz": 25_600.0}
+
+
+def _tdms(path: Path) -> dict:
+    from nptdms import ChannelObject, TdmsWriter
+
+    accel, tach = _signals()
+    props = {"wf_increment": 1.0 / 25_600, "wf_start_offset": 0.0}
+    with TdmsWriter(path.with_suffix(".tdms")) as writer:
+        for part in np.array_split(np.arange(accel.size), 3):  # three segments, as DAQmx logs
+            writer.write_segment([ChannelObject("Vibration", "ai0", accel[part], properties=props),
+                                  ChannelObject("Vibration", "tach", tach[part], properties=props)])
+    return {"channel": "Vibration/ai0", "tachometer_channel": "Vibration/tach"}
+
+
+def _text(path: Path) -> dict:
+    accel, tach = _signals()
+    lines = [f"{i / 25_600:.9f};{a:.6f};{b:g}".replace(".", ",") for i, (a, b)
+             in enumerate(zip(accel, tach, strict=True))]
+    path.with_suffix(".txt").write_text("Time [s];vib;tach\n" + "\n".join(lines) + "\n")
+    return {"channel": "vib", "tachometer_channel": "tach"}
+
+
+_WRITERS = {"wav-int16": (_wav_int16, ".wav"), "wav-float": (_wav_float, ".wav"),
+            "mat-v5": (_mat_v5, ".mat"), "mat-v7.3": (_mat_v73, ".mat"),
+            "tdms": (_tdms, ".tdms"), "text": (_text, ".txt")}
+
+
+@pytest.mark.parametrize("kind", list(_WRITERS))
+def test_pieces_of_an_acquisition_file_are_the_whole_read(tmp_path: Path, kind: str) -> None:
+    """Files written by each format's own library (scipy, h5py, npTDMS) or by hand (text):
+    the pieces, with the acceleration and tachometer chosen, are the whole read's samples."""
+    write, suffix = _WRITERS[kind]
+    options = write(tmp_path / "rec")
+    path = (tmp_path / "rec").with_suffix(suffix)
+    whole = read_recording(path, **options)
+    pieces = list(read_segments(path, max_samples=1000, **options))
+    assert len(pieces) == 6
+    assert_pieces_are_the_record(pieces, whole, 1000)
+
+
+@pytest.mark.parametrize("kind", ["wav-float", "mat-v7.3", "tdms"])
+def test_a_nan_in_a_later_piece_is_named_by_its_index_in_the_record(tmp_path: Path,
+                                                                      kind: str) -> None:
+    """A non-finite sample found in piece 4 is named by its index in the whole record, as the
+    whole read names it; the pieces before it come out."""
+    write, suffix = _WRITERS[kind]
+    path = (tmp_path / "rec").with_suffix(suffix)
+    options = write(tmp_path / "rec")
+    _put_nan(kind, path, 3456)
+    with pytest.raises(RecordingError) as whole:
+        read_recording(path, **options)
+    assert "at sample index 3456" in str(whole.value)
+    pieces: list[Recording] = []
+    with pytest.raises(RecordingError) as segmented:
+        pieces.extend(read_segments(path, max_samples=1000, **options))
+    assert str(segmented.value) == str(whole.value)
+    assert len(pieces) == 3
+
+
+def _put_nan(kind: str, path: Path, index: int) -> None:
+    """Write a NaN over sample ``index`` of the acceleration, with the format's library."""
+    if kind == "wav-float":
+        from scipy.io import wavfile
+
+        rate, data = wavfile.read(path)
+        data = data.copy()
+        data[index] = np.nan
+        wavfile.write(path, rate, data)
+    elif kind == "mat-v7.3":
+        import h5py
+
+        with h5py.File(path, "r+") as f:
+            f["vib"][0, index] = np.nan
+    else:
+        from nptdms import ChannelObject, TdmsFile, TdmsWriter
+
+        old = TdmsFile.read(path)
+        accel, tach = old["Vibration"]["ai0"][:], old["Vibration"]["tach"][:]
+        accel[index] = np.nan
+        props = dict(old["Vibration"]["ai0"].properties)
+        with TdmsWriter(path) as writer:
+            writer.write_segment([ChannelObject("Vibration", "ai0", accel, properties=props),
+                                  ChannelObject("Vibration", "tach", tach, properties=props)])
