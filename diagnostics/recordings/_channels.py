@@ -198,15 +198,98 @@ def rate_from_time(time: np.ndarray, name: str, given: float | None, where: str)
         Non-uniform time, a rate that disagrees with ``given``, or time that looks like
         milliseconds with no rate given (``supply="sample_rate_hz"``).
     """
-    if time.size < 2:
-        raise RecordingError(f"time {quoted(name)} has {time.size} value(s); a record needs at "
-                             "least 2 samples", where)
     steps = np.diff(time)
-    mean_step = (time[-1] - time[0]) / (time.size - 1)
-    if not (mean_step > 0 and np.all(np.abs(steps - mean_step) <= 0.5 * mean_step)):
-        i = int(np.argmax(np.abs(steps - mean_step))) if mean_step > 0 else 0
+    return rate_from_steps(StepStats.of(time), name, given, where, steps)
+
+
+@dataclass
+class StepStats:
+    """What :func:`rate_from_time` needs of a time channel, gathered block by block: the
+    count, first and last values, and the smallest and largest step with where they are
+    first reached (a NaN step is the worst)."""
+
+    n: int = 0
+    first: float = math.nan
+    last: float = math.nan
+    first_step: float = math.nan
+    min_step: float = math.inf
+    min_at: int = -1
+    max_step: float = -math.inf
+    max_at: int = -1
+    nan_at: int = -1
+
+    @classmethod
+    def of(cls, values: np.ndarray) -> StepStats:
+        stats = cls()
+        stats.add(values)
+        return stats
+
+    def add(self, values: np.ndarray) -> None:
+        """Take the next values of the channel."""
+        if values.size == 0:
+            return
+        before = self.n
+        joined = values if before == 0 else np.concatenate([[self.last], values])
+        offset = 0 if before == 0 else before - 1  # index of joined's first step
+        if before == 0:
+            self.first = float(values[0])
+        self.n += values.size
+        self.last = float(values[-1])
+        steps = np.diff(joined)
+        if steps.size == 0:
+            return
+        if offset == 0:
+            self.first_step = float(steps[0])
+        nan = np.isnan(steps)
+        if nan.any() and self.nan_at < 0:
+            self.nan_at = offset + int(np.argmax(nan))
+        if nan.all():
+            return
+        i = int(np.nanargmin(steps))
+        if steps[i] < self.min_step:
+            self.min_step, self.min_at = float(steps[i]), offset + i
+        i = int(np.nanargmax(steps))
+        if steps[i] > self.max_step:
+            self.max_step, self.max_at = float(steps[i]), offset + i
+
+    @property
+    def mean_step(self) -> float:
+        return (self.last - self.first) / (self.n - 1)
+
+    def uniform(self, within: float) -> bool:
+        """Whether every step is within ``within`` of the mean step, and that is > 0."""
+        mean = self.mean_step
+        return bool(mean > 0 and self.nan_at < 0 and self.max_step - mean <= within * mean
+                    and mean - self.min_step <= within * mean)
+
+    def worst(self) -> tuple[int, float]:
+        """(index, value) of the step farthest from the mean (the first such; ``np.argmax``
+        of the deviations), or of the first step when the mean is not positive."""
+        mean = self.mean_step
+        if not mean > 0:
+            return 0, self.first_step
+        if self.nan_at >= 0:
+            return self.nan_at, math.nan
+        up, down = self.max_step - mean, mean - self.min_step
+        if up > down or (up == down and self.max_at < self.min_at):
+            return self.max_at, self.max_step
+        return self.min_at, self.min_step
+
+
+def rate_from_steps(stats: StepStats, name: str, given: float | None, where: str,
+                    steps: np.ndarray | None = None) -> float:
+    """:func:`rate_from_time` of a time channel known by its :class:`StepStats`."""
+    if stats.n < 2:
+        raise RecordingError(f"time {quoted(name)} has {stats.n} value(s); a record needs at "
+                             "least 2 samples", where)
+    mean_step = stats.mean_step
+    if not stats.uniform(0.5):
+        i, step = stats.worst()
+        if steps is not None and mean_step > 0:  # the array is there: numpy's own argmax
+            i = int(np.argmax(np.abs(steps - mean_step)))
+            step = float(steps[i])
         raise RecordingError(f"time {quoted(name)} does not increase in uniform steps (step "
-                             f"{steps[i]!r} after sample index {i}, mean step {mean_step!r}); "
+                             f"{step!r} after sample index {i}, mean step {mean_step!r}); "
                              "a record needs one uniform sample clock", where)
     in_ms = re.search(r"(^|[^a-z])ms([^a-z]|$)", name.lower()) is not None
     rate = (1000.0 if in_ms else 1.0) / mean_step
@@ -295,7 +378,7 @@ def build(where: str, fmt: str, rate: float | None, channels: Mapping[str, np.nd
     """
     sizes = {name: int(np.size(values)) for name, values in channels.items()}
     choice = choose_channels(where, rate, sizes, options, what=what)
-    return _piece(where, fmt, choice, channels[choice.accel],
+    return piece_of_choice(where, fmt, choice, channels[choice.accel],
                   None if choice.tach is None else channels[choice.tach], 0, what=what,
                   label=label, row_offset=row_offset, start_time_s=start_time_s)
 
@@ -322,11 +405,11 @@ def build_pieces(where: str, fmt: str, rate: float | None, sizes: Mapping[str, i
     choice = choose_channels(where, rate, sizes, options, what=what)
     for first, stop in piece_bounds(choice.n_samples, max_samples):
         tach = None if choice.tach is None else load(choice.tach, first, stop)
-        yield _piece(where, fmt, choice, load(choice.accel, first, stop), tach, first,
+        yield piece_of_choice(where, fmt, choice, load(choice.accel, first, stop), tach, first,
                      what=what, label=label, row_offset=None, start_time_s=start_time_s)
 
 
-def _piece(where: str, fmt: str, choice: Choice, accel_values: np.ndarray,
+def piece_of_choice(where: str, fmt: str, choice: Choice, accel_values: np.ndarray,
            tach_values: np.ndarray | None, first: int, *, what: str, label: str | None,
            row_offset: int | None, start_time_s: float) -> Recording:
     """The record (or the piece from sample ``first``) of the chosen channels' samples."""

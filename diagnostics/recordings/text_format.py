@@ -15,21 +15,31 @@ is named in the error), else from ``sample_rate_hz``. Every other column is a ca
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from diagnostics.errors import RecordingError
 from diagnostics.recordings._channels import (
+    QUOTE_CHARS,
     ReadOptions,
+    StepStats,
     build,
+    choose_channels,
     given_rate,
+    piece_of_choice,
     quoted,
-    rate_from_time,
+    rate_from_steps,
 )
+from diagnostics.recordings._pieces import PieceCutter
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import SNIFF_BYTES, Source, buffer_of, describe, is_path
 
 _BOM = "\ufeff"
+#: Bytes read per block from a path (4 MiB); a longer line is refused.
+READ_BLOCK_BYTES = 1 << 22
 _TIME_NAME = re.compile(r"^\s*(t|time.*)\s*$", re.IGNORECASE)
 
 
@@ -65,71 +75,229 @@ def read_text(source: Source, *, name: str | None = None,
     ------
     RecordingError
         Not UTF-8 text, rows with another number of cells, a cell that is not a number (line,
-        column, the cell quoted to 40 characters), NaN or infinite samples, several candidate
-        columns without a choice (listed), no sample rate, time that is not uniform or looks
-        like milliseconds.
+        column, the cell quoted to 40 characters), a line longer than
+        :data:`READ_BLOCK_BYTES`, NaN or infinite samples, several candidate columns without a
+        choice (listed), no sample rate, time that is not uniform or looks like milliseconds.
+
+    Notes
+    -----
+    A path is read in blocks of :data:`READ_BLOCK_BYTES`, twice (a survey that checks every
+    row and gathers the time column's steps, then the parse into the one array of samples);
+    bytes and file objects are decoded whole.
     """
     options = options or ReadOptions()
     where = describe(source, name)
     label = None if is_path(source) else where
-    text = _decoded(source, where)
-    lines = text.splitlines()
-    first = 0
-    while first < len(lines) and (not lines[first].strip() or lines[first].lstrip()[:1] in "#%"):
-        first += 1
-    if first == len(lines):
+    layout = _survey(source, where)
+    values = np.empty((layout.n_rows, len(layout.names)), dtype=np.float64)
+    for first, block in _rows(source, layout, where):
+        values[first:first + block.shape[0]] = block
+    time_col, rate, start_s = layout.clock(options, where)
+    channels = {n: values[:, i] for i, n in enumerate(layout.names) if i != time_col}
+    return build(where, "text", rate, channels, options, what="column", label=label,
+                 row_offset=layout.row_offset, start_time_s=start_s)
+
+
+def iter_text_segments(source: Source, max_samples: int, *, name: str | None = None,
+                       options: ReadOptions | None = None) -> Iterator[Recording]:
+    """Consecutive pieces of a delimited text recording (:func:`read_text`'s checks and
+    messages): a survey of the whole file first (every row's cells, the time's steps), then
+    the rows again, block by block, cut into pieces."""
+    options = options or ReadOptions()
+    where = describe(source, name)
+    label = None if is_path(source) else where
+    layout = _survey(source, where)
+    time_col, rate, start_s = layout.clock(options, where)
+    names = [n for i, n in enumerate(layout.names) if i != time_col]
+    sizes = {n: layout.n_rows for n in names}
+    choice = choose_channels(where, rate, sizes, options, what="column")
+    picked = [layout.names.index(choice.accel)]
+    if choice.tach is not None:
+        picked.append(layout.names.index(choice.tach))
+
+    def make(columns: np.ndarray, first: int) -> Recording:
+        return piece_of_choice(where, "text", choice, columns[0],
+                               columns[1] if choice.tach is not None else None, first,
+                               what="column", label=label, row_offset=layout.row_offset,
+                               start_time_s=start_s)
+
+    cutter = PieceCutter(max_samples, make)
+    for _, block in _rows(source, layout, where):
+        yield from cutter.add(block[:, picked].T)
+    yield from cutter.close()
+
+
+@dataclass
+class _Layout:
+    """What the survey of a text file found: its columns, rows and the time's steps."""
+
+    names: list[str]
+    header: bool
+    delimiter: str | None
+    data_start: int  # 0-based index of the first line after the header
+    n_rows: int = 0
+    time_col: int | None = None  # by name (header), or the first column to test (no header)
+    steps: StepStats = field(default_factory=StepStats)
+
+    @property
+    def row_offset(self) -> int:
+        """Line number (1-based) of the first row, as the messages count rows."""
+        return 0 if not self.n_rows else self.data_start + 1
+
+    def clock(self, options: ReadOptions, where: str) -> tuple[int | None, float | None, float]:
+        """(time column or None, rate or None, start time s)."""
+        time_col = self.time_col
+        if time_col is not None and not self.header and not (
+                len(self.names) >= 2 and self.n_rows >= 3 and self.steps.uniform(0.01)):
+            time_col = None  # the first column does not rise in uniform steps: a channel
+        rate = given_rate(options, where)
+        if time_col is None:
+            return None, rate, 0.0
+        rate = rate_from_steps(self.steps, self.names[time_col], rate, where)
+        # The time's unit (s or ms) is what makes its mean step one sample period.
+        start_s = self.steps.first * (self.n_rows - 1) / (
+            (self.steps.last - self.steps.first) * rate)
+        return time_col, rate, start_s
+
+
+def _survey(source: Source, where: str) -> _Layout:
+    """Find the header and delimiter, check every row (cells, numbers) and gather the time
+    column's steps, block by block."""
+    layout: _Layout | None = None
+    for _, block in _rows(source, None, where, survey=True):
+        if isinstance(block, _Layout):
+            layout = block
+            continue
+        assert layout is not None
+        layout.n_rows += block.shape[0]
+        if layout.time_col is not None:
+            layout.steps.add(block[:, layout.time_col])
+    if layout is None:
         raise RecordingError("the file holds no data lines", where)
-    delimiter = _delimiter(lines[first])
-    cells = _split(lines[first], delimiter)
+    return layout
+
+
+def _rows(source: Source, layout: _Layout | None, where: str, *,
+          survey: bool = False) -> Iterator[tuple[int, Any]]:
+    """(first row, (row, column) array) of consecutive blocks of the file's data rows.
+
+    With ``survey`` the first item is the :class:`_Layout` found from the first data line
+    (``layout`` is then None).
+    """
+    row = 0
+    for line_no, lines in _line_blocks(source, where):
+        start = 0
+        if layout is None:
+            first = 0
+            while first < len(lines) and (not lines[first].strip()
+                                          or lines[first].lstrip()[:1] in "#%"):
+                first += 1
+            if first == len(lines):
+                continue  # comments and blank lines only, so far
+            layout = _first_line(lines[first], line_no - 1 + first)
+            if survey:
+                yield 0, layout
+            start = first + 1 if layout.header else first
+        elif line_no - 1 < layout.data_start:
+            start = layout.data_start - (line_no - 1)
+        block = _parse_lines(lines, start, line_no, layout, where)
+        yield row, block
+        row += block.shape[0]
+
+
+def _first_line(line: str, index: int) -> _Layout:
+    """The layout the first data line (0-based line ``index``) gives."""
+    delimiter = _delimiter(line)
+    cells = _split(line, delimiter)
     header = not all(_number(c, delimiter) is not None for c in cells)
     names = [c.strip().strip('"') for c in cells] if header else [str(i) for i in
                                                                     range(len(cells))]
-    data_start = first + 1 if header else first
-    rows = [ln for ln in lines[data_start:] if ln.strip()]
-    values = np.empty((len(rows), len(names)), dtype=np.float64)
-    for r, line in enumerate(rows):
-        row = _split(line, delimiter)
+    time_col: int | None = None
+    if header:
+        time_col = next((i for i, n in enumerate(names) if _TIME_NAME.match(n)), None)
+    elif len(names) >= 2:
+        time_col = 0
+    return _Layout(names, header, delimiter, index + 1 if header else index, time_col=time_col)
+
+
+def _parse_lines(lines: list[str], start: int, line_no: int, layout: _Layout,
+                 where: str) -> np.ndarray:
+    """The numbers of the non-blank lines ``lines[start:]`` (``lines[0]`` is file line
+    ``line_no``), checked: as many cells as the header, every cell a number."""
+    names, delimiter = layout.names, layout.delimiter
+    kept = [i for i in range(start, len(lines)) if lines[i].strip()]
+    values = np.empty((len(kept), len(names)), dtype=np.float64)
+    for r, i in enumerate(kept):
+        row = _split(lines[i], delimiter)
         if len(row) != len(names):
-            raise RecordingError(f"line {_line_no(lines, data_start, r)} has {len(row)} cells, "
-                                 f"the {'header' if header else 'first line'} has {len(names)}",
-                                 where)
+            raise RecordingError(f"line {line_no + i} has {len(row)} cells, "
+                                 f"the {'header' if layout.header else 'first line'} has "
+                                 f"{len(names)}", where)
         for c, cell in enumerate(row):
             value = _number(cell, delimiter)
             if value is None:
-                raise RecordingError(f"column {quoted(names[c])}, line "
-                                     f"{_line_no(lines, data_start, r)}: {quoted(cell.strip())} "
-                                     "is not a number", where)
+                raise RecordingError(f"column {quoted(names[c])}, line {line_no + i}: "
+                                     f"{quoted(cell.strip())} is not a number", where)
             values[r, c] = value
-    time_col = _time_column(names, values, header)
-    rate = given_rate(options, where)
-    start_s = 0.0
-    if time_col is not None:
-        time = values[:, time_col]
-        rate = rate_from_time(time, names[time_col], rate, where)
-        # The time's unit (s or ms) is what makes its mean step one sample period.
-        start_s = float(time[0]) * (time.size - 1) / (float(time[-1] - time[0]) * rate)
-    start = 0 if not rows else data_start + 1  # line number of the first row, 1-based
-    channels = {n: values[:, i] for i, n in enumerate(names) if i != time_col}
-    return build(where, "text", rate, channels, options, what="column", label=label,
-                 row_offset=start, start_time_s=start_s)
+    return values
 
 
-def _decoded(source: Source, where: str) -> str:
-    if is_path(source):
-        try:
-            with open(source, "rb") as fh:  # type: ignore[arg-type]
-                data = fh.read()
-        except OSError as exc:
-            from diagnostics.recordings.sources import io_error
+def _line_blocks(source: Source, where: str) -> Iterator[tuple[int, list[str]]]:
+    """(file line number of the first line, lines) of consecutive blocks of whole lines.
 
-            raise io_error(exc, where, "read") from None
-    else:
-        data = bytes(buffer_of(source, where))  # type: ignore[arg-type]
+    A path is read :data:`READ_BLOCK_BYTES` at a time and cut after a line end, so that the
+    blocks' lines are the file's ``str.splitlines()``; other sources are one block.
+    """
+    if not is_path(source):
+        yield 1, _decoded(bytes(buffer_of(source, where)), 0, where).splitlines()  # type: ignore[arg-type]
+        return
     try:
-        return data.decode("utf-8").removeprefix(_BOM)
+        with open(source, "rb") as fh:  # type: ignore[arg-type]
+            carry = b""
+            offset = 0  # file offset of carry[0]
+            line_no = 1
+            while True:
+                chunk = fh.read(READ_BLOCK_BYTES)
+                data = carry + chunk
+                if not data:
+                    return
+                cut = len(data)
+                if chunk:
+                    cut = data.rfind(b"\n") + 1 or data.rfind(b"\r", 0, len(data) - 1) + 1
+                    if cut == 0:
+                        if len(data) > READ_BLOCK_BYTES:
+                            raise _long_line(line_no, offset, data, where)
+                        carry = data
+                        continue
+                lines = _decoded(data[:cut], offset, where).splitlines()
+                yield line_no, lines
+                line_no += len(lines)
+                offset += cut
+                carry = data[cut:]
+                if not chunk:
+                    return
+    except OSError as exc:
+        from diagnostics.recordings.sources import io_error
+
+        raise io_error(exc, where, "read") from None
+
+
+def _long_line(line_no: int, offset: int, data: bytes, where: str) -> RecordingError:
+    text = data[:QUOTE_CHARS].decode("utf-8", "replace")
+    return RecordingError(f"line {line_no} (from byte {offset}) is longer than "
+                          f"{READ_BLOCK_BYTES} bytes; it starts {quoted(text)}. A row of a few "
+                          "numbers is well under a kilobyte: the file is corrupt, or not a "
+                          "delimited text recording", where)
+
+
+def _decoded(data: bytes, offset: int, where: str) -> str:
+    """UTF-8 text of the bytes at file ``offset`` (a byte-order mark dropped at offset 0)."""
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise RecordingError(f"not UTF-8 text: byte {data[exc.start]:#04x} at offset "
-                             f"{exc.start}", where) from None
+                             f"{offset + exc.start}", where) from None
+    return text.removeprefix(_BOM) if offset == 0 else text
 
 
 def _delimiter(line: str) -> str | None:
@@ -151,28 +319,3 @@ def _number(cell: str, delimiter: str | None) -> float | None:
         return float(text)
     except ValueError:
         return None
-
-
-def _line_no(lines: list[str], data_start: int, row: int) -> int:
-    """1-based line number of data row ``row`` (blank lines are skipped in the rows)."""
-    seen = -1
-    for i in range(data_start, len(lines)):
-        if lines[i].strip():
-            seen += 1
-            if seen == row:
-                return i + 1
-    return len(lines)
-
-
-def _time_column(names: list[str], values: np.ndarray, header: bool) -> int | None:
-    if header:
-        for i, n in enumerate(names):
-            if _TIME_NAME.match(n):
-                return i
-        return None
-    if values.shape[1] < 2 or values.shape[0] < 3:
-        return None
-    steps = np.diff(values[:, 0])
-    mean = (values[-1, 0] - values[0, 0]) / (values.shape[0] - 1)
-    uniform = mean > 0 and bool(np.all(np.abs(steps - mean) <= 0.01 * mean))
-    return 0 if uniform else None

@@ -261,13 +261,14 @@ def _refuse_in_child(path: Path, how: str) -> tuple[str, int]:
     return message, int(peak)
 
 
-@pytest.mark.parametrize("how", ["whole", "segments"])
+@pytest.mark.parametrize(("how", "suffix"), [("whole", ".csv"), ("segments", ".csv"),
+                                             ("whole", ".txt"), ("segments", ".txt")])
 def test_a_header_then_a_gigabyte_of_nul_bytes_is_refused_in_bounded_memory(
-        tmp_path: Path, how: str) -> None:
+        tmp_path: Path, how: str, suffix: str) -> None:
     """A valid header followed by 1 GB of NUL bytes (a disk that lost its data) is refused
     by its second line, within 500 MB, with at most 40 of the bytes quoted; reading it whole
-    used to take 10.7 GB."""
-    path = _sparse(tmp_path / "nul.csv", b"time_s,acceleration_m_s2,tachometer_v\n", 2**30)
+    used to take 10.7 GB. The contract's CSV and delimited text alike."""
+    path = _sparse(tmp_path / f"nul{suffix}", b"time_s,acceleration_m_s2,tachometer_v\n", 2**30)
     message, peak = _refuse_in_child(path, how)
     assert message.startswith(f"{path}: line 2 (from byte 38) is longer than")
     assert "\\x00" * 40 + "'" in message and "\\x00" * 41 not in message
@@ -413,6 +414,24 @@ def test_a_nan_in_a_later_piece_is_named_by_its_index_in_the_record(tmp_path: Pa
         pieces.extend(read_segments(path, max_samples=1000, **options))
     assert str(segmented.value) == str(whole.value)
     assert len(pieces) == 3
+
+
+def test_a_time_jump_in_a_text_file_is_refused_across_blocks_and_pieces(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Delimited text read in small blocks: a dropped row far from the first block is found
+    by the survey, before any piece, with the whole read's message (the step and where)."""
+    from diagnostics.recordings import text_format
+
+    t = np.delete(np.arange(3001), 2000) / 1000.0
+    path = tmp_path / "gap.txt"
+    path.write_text("Time\tvib\n" + "".join(f"{x:.3f}\t{i}\n" for i, x in enumerate(t)))
+    with pytest.raises(RecordingError, match=r"step 0\.00\d+ after sample index 1999") as whole:
+        read_recording(path)
+    monkeypatch.setattr(text_format, "READ_BLOCK_BYTES", 1024)
+    pieces: list[Recording] = []
+    with pytest.raises(RecordingError) as segmented:
+        pieces.extend(read_segments(path, max_samples=100))
+    assert str(segmented.value) == str(whole.value) and not pieces
 
 
 def _put_nan(kind: str, path: Path, index: int) -> None:
