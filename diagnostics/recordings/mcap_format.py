@@ -783,7 +783,11 @@ def _read_json(reader: Any, channels: dict[int, Channel], accel_topic: str,
     per_topic = {t: sum(n for cid, n in counts.items() if cid in channels
                         and channels[cid].topic == t) for t in topics}
     sinks = {t: _Sink(t, where, per_topic[t]) for t in topics}
-    messages = _guarded(reader.iter_messages(topics=topics, log_time_order=False), where)
+    # In log-time order the mcap library opens a chunk when its first message is due; in
+    # insert order it decompresses every chunk and queues all their messages before yielding
+    # the first (mcap 1.x InsertOrderQueue): the whole decompressed file, 370 MB more at 30 M
+    # samples of two channels.
+    messages = _guarded(reader.iter_messages(topics=topics, log_time_order=True), where)
     _parse_behind(((sinks[channel.topic], message.data, message.log_time)
                    for _, channel, message in messages))
     accel, rate, start_ns = sinks[accel_topic].finish()
