@@ -35,11 +35,18 @@ written to one carries the samples only, and one read from one has no scenario.
 Speed
 -----
 Rows are formatted and parsed by numba kernels over blocks of bytes (no Python loop per row or
-cell; :mod:`diagnostics.recordings._decimal_text`). The reader memory-maps a path, or parses
-the bytes it is given in place, straight into the output arrays, so besides the (evictable)
-page cache it holds the data once. Cells the kernel does not take exactly (more than 18 digits,
-``+1``, ``.5``, blanks around a number, ``nan``) go to Python's ``float`` one by one: exact,
-only slower.
+cell; :mod:`diagnostics.recordings._decimal_text`). Cells the kernel does not take exactly
+(more than 18 digits, ``+1``, ``.5``, blanks around a number, ``nan``) go to Python's ``float``
+one by one: exact, only slower.
+
+Memory
+------
+The reader takes the content in blocks of :data:`READ_BLOCK_BYTES` (a path from the file, bytes
+in place): a survey counts the rows, refuses a line longer than a block and reads the first and
+last times, so the sample rate (and a path's side file) is known before any row is parsed; the
+rows are then parsed block by block into the output arrays, the time column checked per block
+against the previous block's last row and dropped. :func:`read_csv` holds the samples and a few
+blocks; :func:`iter_csv_segments` one piece and a few blocks, whatever the file's length.
 """
 
 from __future__ import annotations
