@@ -33,7 +33,7 @@ from diagnostics.recordings.sources import Source, Target, sniff_format
 if TYPE_CHECKING:
     from diagnostics.recordings.csv_format import read_csv, side_file_path, write_csv
     from diagnostics.recordings.mcap_format import read_mcap, write_mcap
-    from diagnostics.recordings.segments import read_segments
+    from diagnostics.recordings.segments import RecordLength, read_segments, recording_length
 
 #: The format-specific functions, imported when first asked for (PEP 562).
 _LAZY = {
@@ -43,9 +43,12 @@ _LAZY = {
     "read_mcap": "diagnostics.recordings.mcap_format",
     "write_mcap": "diagnostics.recordings.mcap_format",
     "read_segments": "diagnostics.recordings.segments",
+    "recording_length": "diagnostics.recordings.segments",
+    "RecordLength": "diagnostics.recordings.segments",
 }
 
 __all__ = [
+    "RecordLength",
     "Recording",
     "Source",
     "Target",
@@ -54,6 +57,7 @@ __all__ = [
     "read_mcap",
     "read_recording",
     "read_segments",
+    "recording_length",
     "recording_to_bytes",
     "side_file_path",
     "sniff_format",

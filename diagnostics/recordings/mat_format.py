@@ -26,6 +26,7 @@ from diagnostics.recordings._channels import (
     build,
     build_pieces,
     choose,
+    choose_channels,
     library_error,
     quoted,
 )
@@ -138,13 +139,15 @@ def _v73_variables(f: Any) -> tuple[dict[str, int], list[str]]:
 
 
 def iter_mat_segments(source: Source, max_samples: int, *, name: str | None = None,
-                      options: ReadOptions | None = None) -> Iterator[Recording]:
+                      options: ReadOptions | None = None,
+                      length_only: bool = False) -> Iterator[Recording | tuple[int, float]]:
     """Consecutive pieces of a MATLAB recording (:func:`read_mat`'s checks and messages).
 
     A v7.3 file given by path is read a piece at a time (``h5py`` dataset slices: HDF5 reads
     only the chunks a slice touches). A v5 file is read whole by :func:`scipy.io.loadmat`,
     which cannot read part of a variable, and then cut: its memory bound is the file's size.
-    Bytes and file objects are read whole too.
+    Bytes and file objects are read whole too. With ``length_only`` the one item (v7.3
+    path) is (samples, rate) of the chosen variables, from the file's metadata.
     """
     options = options or ReadOptions()
     where = describe(source, name)
@@ -178,6 +181,10 @@ def iter_mat_segments(source: Source, max_samples: int, *, name: str | None = No
             except Exception as exc:  # noqa: BLE001
                 raise library_error(exc, where, "MATLAB v7.3 (HDF5)") from None
 
+        if length_only:
+            choice = choose_channels(where, rate, vectors, options, what="variable")
+            yield choice.n_samples, choice.rate
+            return
         yield from build_pieces(where, "mat", rate, vectors, load, options, max_samples,
                                 what="variable")
 

@@ -1075,3 +1075,36 @@ class _TopicBatches:
                 need = 0
         self.available -= n
         return out[0] if len(out) == 1 else np.concatenate(out)
+
+
+def mcap_length(source: Source, *, name: str | None = None, topic: str | None = None,
+                axis: str | None = None) -> tuple[int, float | None, bool]:
+    """(samples, rate or None, exact) of the acceleration channel, from the summary's message
+    count and the first message: JSON channels count messages x the first batch's samples
+    (not exact when batches differ), a ROS 2 Imu channel its messages (exact, no rate). A file
+    without a summary or statistics is read whole."""
+    where = describe(source, name)
+    try:
+        with _opened(source, where) as fh:
+            _check_magic(fh, where)
+            reader = _call(lambda: make_reader(fh), where)
+            summary = _call(reader.get_summary, where)
+            if summary is None or summary.statistics is None or not summary.chunk_indexes:
+                fh.seek(0)
+                record = _read_open(fh, topic, axis, where)
+                return record.n_samples, record.sample_rate_hz, True
+            channels, schemas = dict(summary.channels), dict(summary.schemas)
+            chosen = _choose_channel(channels, schemas, topic, where)
+            count = sum(n for cid, n in summary.statistics.channel_message_counts.items()
+                        if cid in channels and channels[cid].topic == chosen.topic)
+            if chosen.message_encoding == "cdr":
+                return count, None, True
+            if count == 0:
+                raise RecordingError(f"topic {chosen.topic} has no messages", where)
+            messages = _guarded(reader.iter_messages(topics=[chosen.topic]), where)
+            _, _, message = next(iter(messages))
+            stream = _TopicBatches(chosen.topic, where)
+            stream.add(message.data, message.log_time)
+            return count * stream.counts[0], stream.rates[0], count == 1
+    except OSError as exc:
+        raise io_error(exc, where, "read") from None

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 from diagnostics.recordings._channels import ReadOptions
 from diagnostics.recordings._pieces import check_piece_size, sliced
@@ -96,3 +97,92 @@ def _whole_then_sliced(source: Source, max_samples: int, fmt: str, label: str | 
                             sample_rate_hz=options.sample_rate_hz, channel=options.channel,
                             tachometer_channel=options.tachometer_channel, units=options.units)
     yield from sliced(record, max_samples)
+
+
+@dataclass(frozen=True)
+class RecordLength:
+    """How long a record is, found without reading its samples.
+
+    Parameters
+    ----------
+    n_samples : int
+        Samples per channel (an estimate when ``exact`` is False).
+    sample_rate_hz : float or None
+        The rate, Hz, when the file (or the ``sample_rate_hz`` given) says it without reading
+        the samples; None otherwise (a text file's time column).
+    exact : bool
+        Whether ``n_samples`` is the count :func:`read_recording` would give (for a valid
+        file): True for CSV (its row count), WAV, MAT, TDMS and ROS 2 Imu; False for MCAP JSON
+        channels (messages x the first batch's samples) and delimited text (file size / mean
+        line length of its first lines).
+    """
+
+    n_samples: int
+    sample_rate_hz: float | None
+    exact: bool
+
+    @property
+    def duration_s(self) -> float | None:
+        """``n_samples / sample_rate_hz``, s, or None without a rate."""
+        return None if self.sample_rate_hz is None else self.n_samples / self.sample_rate_hz
+
+
+def recording_length(source: Source, *, format: str | None = None, name: str | None = None,
+                     topic: str | None = None, axis: str | None = None,
+                     sample_rate_hz: float | None = None, channel: str | int | None = None,
+                     tachometer_channel: str | int | None = None,
+                     units: str | None = None) -> RecordLength:
+    """The length of a recording from its metadata (or a fast count), to decide whether to
+    read it whole or with :func:`read_segments`.
+
+    Parameters
+    ----------
+    source, format, name, topic, axis, sample_rate_hz, channel, tachometer_channel, units
+        As for :func:`~diagnostics.recordings.file_io.read_recording`.
+
+    Returns
+    -------
+    RecordLength
+
+    Raises
+    ------
+    RecordingError
+        What the format's reader raises before reading samples (unknown format, a missing
+        file, an unknown channel, a damaged header ...).
+
+    Notes
+    -----
+    Cost: a CSV is surveyed (one pass of line counting in 4 MiB blocks: 4 s for 952 MB), an
+    MCAP file's summary and first message are read, a WAV, MAT or TDMS file's headers; a text
+    file's first 64 KiB. Memory is bounded in each case but for MAT v5, whose rate scalar is
+    loaded alone.
+    """
+    options = ReadOptions(sample_rate_hz, channel, tachometer_channel, units)
+    fmt, source, where, options = resolve_format(source, format, name, topic, axis, options)
+    label = None if is_path(source) else where
+    if fmt == "csv":
+        from diagnostics.recordings.csv_format import csv_reader
+
+        with csv_reader(source, label) as reader:
+            return RecordLength(reader.n_rows, None if reader.step is None else reader.rate,
+                                True)
+    if fmt == "mcap":
+        from diagnostics.recordings.mcap_format import mcap_length
+
+        return RecordLength(*mcap_length(source, name=label, topic=topic, axis=axis))
+    if fmt == "text":
+        from diagnostics.recordings.text_format import text_length
+
+        return RecordLength(*text_length(source, name=label, options=options))
+    # WAV, MAT, TDMS: the block reader's metadata, or the pieces of a whole read.
+    module = importlib.import_module(f"diagnostics.recordings.{fmt}_format")
+    items = getattr(module, f"iter_{fmt}_segments")(source, 1 << 20, name=label,
+                                                     options=options, length_only=True)
+    n = 0
+    rate = None
+    for item in items:
+        if isinstance(item, tuple):
+            return RecordLength(item[0], item[1], True)
+        n += item.n_samples
+        rate = item.sample_rate_hz
+    return RecordLength(n, rate, True)

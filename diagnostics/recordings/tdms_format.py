@@ -24,6 +24,7 @@ from diagnostics.recordings._channels import (
     build,
     build_pieces,
     choose,
+    choose_channels,
     library_error,
     quoted,
 )
@@ -104,12 +105,14 @@ def _increment_rate(found: dict[str, Any], accel: str | None, options: ReadOptio
 
 
 def iter_tdms_segments(source: Source, max_samples: int, *, name: str | None = None,
-                       options: ReadOptions | None = None) -> Iterator[Recording]:
+                       options: ReadOptions | None = None,
+                       length_only: bool = False) -> Iterator[Recording | tuple[int, float]]:
     """Consecutive pieces of a TDMS recording (:func:`read_tdms`'s checks and messages).
 
     A path is opened with :meth:`nptdms.TdmsFile.open`, which reads the segments' metadata
     only; each piece's samples are read with ``channel.read_data(offset, length)``. Bytes and
-    file objects are read whole and cut.
+    file objects are read whole and cut. With ``length_only`` the one item (a path) is
+    (samples, rate) of the chosen channels, from the segments' metadata.
     """
     from nptdms import TdmsFile
 
@@ -152,6 +155,10 @@ def iter_tdms_segments(source: Source, max_samples: int, *, name: str | None = N
                                      f"{first}..{stop - 1}", where)
             return data
 
+        if length_only:
+            choice = choose_channels(where, rate, sizes, options, what="channel")
+            yield choice.n_samples, choice.rate
+            return
         yield from build_pieces(where, "tdms", rate, sizes, load, options, max_samples,
                                 what="channel")
 

@@ -14,6 +14,7 @@ is named in the error), else from ``sample_rate_hz``. Every other column is a ca
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -158,6 +159,42 @@ class _Layout:
         start_s = self.steps.first * (self.n_rows - 1) / (
             (self.steps.last - self.steps.first) * rate)
         return time_col, rate, start_s
+
+
+def text_length(source: Source, *, name: str | None = None,
+                options: ReadOptions | None = None) -> tuple[int, float | None, bool]:
+    """(rows, rate or None, exact) of a text file from its first :data:`_HEAD_BYTES`: the
+    rows they hold, scaled by the file's size (exact when that is the whole file); the rate
+    given, else the one the time column of those rows shows, else None."""
+    options = options or ReadOptions()
+    where = describe(source, name)
+    if is_path(source):
+        try:
+            with open(source, "rb") as fh:  # type: ignore[arg-type]
+                head = fh.read(_HEAD_BYTES)
+                size = os.fstat(fh.fileno()).st_size
+        except OSError as exc:
+            from diagnostics.recordings.sources import io_error
+
+            raise io_error(exc, where, "read") from None
+    else:
+        data = buffer_of(source, where)  # type: ignore[arg-type]
+        head, size = bytes(data[:_HEAD_BYTES]), len(data)
+    exact = size <= len(head)
+    if not exact:
+        cut = head.rfind(b"\n") + 1 or head.rfind(b"\r", 0, len(head) - 1) + 1
+        head = head[:cut] if cut else head
+    layout = _survey(head, where)
+    n_rows = layout.n_rows if exact else round(layout.n_rows * size / max(len(head), 1))
+    try:
+        _, rate, _ = layout.clock(options, where)
+    except RecordingError:
+        rate = None  # the first rows do not settle it; the whole read will say why
+    return n_rows, rate, exact
+
+
+#: Bytes :func:`text_length` reads.
+_HEAD_BYTES = 1 << 16
 
 
 def _survey(source: Source, where: str) -> _Layout:

@@ -20,6 +20,7 @@ from diagnostics.recordings._channels import (
     as_file,
     build,
     build_pieces,
+    choose_channels,
     library_error,
     quoted,
 )
@@ -87,13 +88,16 @@ def _scaled(data: np.ndarray) -> np.ndarray:
 
 
 def iter_wav_segments(source: Source, max_samples: int, *, name: str | None = None,
-                      options: ReadOptions | None = None) -> Iterator[Recording]:
+                      options: ReadOptions | None = None,
+                      length_only: bool = False) -> Iterator[Recording | tuple[int, float]]:
     """Consecutive pieces of a WAV recording (:func:`read_wav`'s checks and messages).
 
     A path is mapped by :func:`scipy.io.wavfile.read` (``mmap=True``), which finds the data
     chunk and its layout without reading it; each piece's frames are then read from the file
     at their offset (``numpy.fromfile``), so memory holds one piece, not the file's pages.
     Bytes, file objects and layouts scipy cannot map (24-bit PCM) are read whole and cut.
+    With ``length_only`` the one item is (samples, rate) of the chosen channels, from the
+    header alone (for a path scipy can map).
     """
     from scipy.io import wavfile
 
@@ -133,5 +137,9 @@ def iter_wav_segments(source: Source, max_samples: int, *, name: str | None = No
         return frames[first, stop][:, int(channel)]
 
     sizes = {str(i): n_frames for i in range(n_channels)}
+    if length_only:
+        choice = choose_channels(where, rate, sizes, options, what="channel")
+        yield choice.n_samples, choice.rate
+        return
     yield from build_pieces(where, "wav", rate, sizes, load, options, max_samples,
                             what="channel")

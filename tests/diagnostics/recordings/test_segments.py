@@ -19,7 +19,14 @@ import pytest
 from mcap.writer import Writer
 
 from diagnostics.errors import RecordingError
-from diagnostics.recordings import Recording, csv_format, read_recording, read_segments, write_recording
+from diagnostics.recordings import (
+    Recording,
+    csv_format,
+    read_recording,
+    read_segments,
+    recording_length,
+    write_recording,
+)
 from diagnostics.recordings._pieces import piece_bounds
 
 SCENARIO = {"gearset": {"sun_teeth": 28, "planet_teeth": 26, "ring_teeth": 80, "n_planets": 4}}
@@ -458,3 +465,40 @@ def _put_nan(kind: str, path: Path, index: int) -> None:
         with TdmsWriter(path) as writer:
             writer.write_segment([ChannelObject("Vibration", "ai0", accel, properties=props),
                                   ChannelObject("Vibration", "tach", tach, properties=props)])
+
+
+# --- The length before the read ------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["csv", "mcap", *_WRITERS])
+def test_recording_length_tells_the_whole_reads_length(tmp_path: Path, kind: str) -> None:
+    """From metadata or a count: the number of samples and the rate the whole read gives
+    (exact where the format stores them; an MCAP file's from its message count and first
+    batch, a text file's from its first 64 KiB)."""
+    if kind in ("csv", "mcap"):
+        path, options = tmp_path / f"rec.{kind}", {}
+        write_recording(_record(), path)
+    else:
+        write, suffix = _WRITERS[kind]
+        options = write(tmp_path / "rec")
+        path = (tmp_path / "rec").with_suffix(suffix)
+    whole = read_recording(path, **options)
+    length = recording_length(path, **options)
+    if length.exact:
+        assert length.n_samples == whole.n_samples
+    else:
+        assert length.n_samples == pytest.approx(whole.n_samples, rel=0.05)
+    assert length.exact == (kind not in ("mcap", "text"))
+    assert length.sample_rate_hz == pytest.approx(whole.sample_rate_hz, rel=1e-9)
+    assert length.duration_s == pytest.approx(whole.duration_s, rel=0.05)
+
+
+def test_recording_length_of_a_long_text_file_is_an_estimate(tmp_path: Path) -> None:
+    """A text file longer than 64 KiB is measured by its first lines, scaled by its size:
+    within 10 % for rows of about the same length (here 5 to 6 characters of time)."""
+    t = np.arange(40_000) / 1000.0
+    path = tmp_path / "long.txt"
+    path.write_text("time\tvib\n" + "".join(f"{x:.3f}\t{np.sin(x):.6f}\n" for x in t))
+    length = recording_length(path)
+    assert not length.exact
+    assert length.n_samples == pytest.approx(40_000, rel=0.1)
+    assert length.sample_rate_hz == pytest.approx(1000.0)
