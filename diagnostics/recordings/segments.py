@@ -154,8 +154,8 @@ def recording_length(source: Source, *, format: str | None = None, name: str | N
     -----
     Cost: a CSV is surveyed (one pass of line counting in 4 MiB blocks: 4 s for 952 MB), an
     MCAP file's summary and first message are read, a WAV, MAT or TDMS file's headers; a text
-    file's first 64 KiB. Memory is bounded in each case but for MAT v5, whose rate scalar is
-    loaded alone.
+    file's first 64 KiB. Memory is bounded in each case but for MAT v5 files, bytes and file
+    objects, which are read whole.
     """
     options = ReadOptions(sample_rate_hz, channel, tachometer_channel, units)
     fmt, source, where, options = resolve_format(source, format, name, topic, axis, options)

@@ -12,6 +12,7 @@ import math
 import os
 import subprocess
 import sys
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -229,6 +230,7 @@ REFUSAL_PEAK_BYTES = 500 * 2**20
 
 _CHILD = """
 import sys
+import tracemalloc
 from diagnostics.errors import RecordingError
 from diagnostics.recordings import read_recording, read_segments
 path, how = sys.argv[1], sys.argv[2]
@@ -502,3 +504,32 @@ def test_recording_length_of_a_long_text_file_is_an_estimate(tmp_path: Path) -> 
     assert not length.exact
     assert length.n_samples == pytest.approx(40_000, rel=0.1)
     assert length.sample_rate_hz == pytest.approx(1000.0)
+
+
+# --- Memory --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("extension", "n", "bound"), [("csv", 10**6, 4e6),
+                                                        ("mcap", 2 * 10**6, 16e6)])
+def test_pieces_are_read_in_memory_bounded_by_the_piece(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, extension: str, n: int,
+        bound: float) -> None:
+    """Millions of samples of two channels (16 bytes a sample) in pieces of 2**14 samples:
+    the allocations at their peak stay under the bound (pieces and 64 KiB CSV blocks; for MCAP
+    the 4 MiB chunk being decompressed and its messages), while the whole read needs all the
+    samples (16 and 32 MB)."""
+    path = tmp_path / f"long.{extension}"
+    write_recording(_record(n), path)
+    monkeypatch.setattr(csv_format, "READ_BLOCK_BYTES", 1 << 16)
+    list(read_segments(path, max_samples=1 << 14))  # numba's first calls and imports, untraced
+    tracemalloc.start()
+    try:
+        read = sum(piece.n_samples for piece in read_segments(path, max_samples=1 << 14))
+        segmented_peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.reset_peak()
+        read_recording(path)
+        whole_peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert read == n
+    assert whole_peak > 16 * n
+    assert segmented_peak < bound, segmented_peak
