@@ -124,9 +124,11 @@ def _check_header(names: list[str], where: str) -> None:
                                  f"expected columns: {_expected_columns()}", where)
     for required in ("time_s", "acceleration_m_s2"):
         if required not in seen:
-            raise RecordingError(f"the header has no {required!r} column (it has "
-                                 f"{', '.join(map(quoted, names))}); expected columns: {_expected_columns()}",
-                                 where)
+            # Every name is a contract column here (unknown ones were refused): short ones.
+            listed = ", ".join(names[:12]) + (f" and {len(names) - 12} more"
+                                              if len(names) > 12 else "")
+            raise RecordingError(f"the header has no {required!r} column (it has {listed}); "
+                                 f"expected columns: {_expected_columns()}", where)
 
 
 def _mesh_key(name: str) -> str:
@@ -768,14 +770,21 @@ def _read_side_file(path: str | os.PathLike[str], names: list[str], n_samples: i
     return side
 
 
+def _cut(value: object) -> str:
+    """``str(value)`` cut to 2 x :data:`QUOTE_CHARS` characters (a side file may hold anything)."""
+    text = str(value)
+    return text if len(text) <= 2 * QUOTE_CHARS else text[:2 * QUOTE_CHARS] + "..."
+
+
 def _stale_reason(side: dict[str, Any], names: list[str], n_samples: int,
                   rate: float) -> str | None:
     if "columns" in side and side["columns"] != names:
-        return f"it lists columns {side['columns']} but the CSV has {names}"
+        return (f"it lists columns {_cut(side['columns'])} but the CSV has "
+                f"{_cut(names)}")
     if "n_samples" in side and side["n_samples"] != n_samples:
-        return f"it says {side['n_samples']} samples but the CSV has {n_samples} rows"
+        return f"it says {_cut(side['n_samples'])} samples but the CSV has {n_samples} rows"
     side_rate = side.get("sample_rate_hz")
     if side_rate is not None:
         if not isinstance(side_rate, int | float) or not abs(side_rate - rate) <= 1e-6 * rate:
-            return f"it says {side_rate!r} Hz but the time column gives {rate:.9g} Hz"
+            return f"it says {_cut(repr(side_rate))} Hz but the time column gives {rate:.9g} Hz"
     return None

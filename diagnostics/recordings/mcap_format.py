@@ -835,7 +835,8 @@ def _read_imu(fh: BinaryIO, channel: Channel, axis: str, scenario: dict[str, Any
     """One ``linear_acceleration`` component of a ROS 2 Imu channel (:mod:`.ros2_imu`)."""
     reader = _call(lambda: make_reader(fh, decoder_factories=[decoder_factory()]), where)
     messages = _guarded(reader.iter_decoded_messages(topics=[channel.topic]), where)
-    return imu_recording((decoded for _, _, _, decoded in messages), channel.topic, axis,
+    topic = channel.topic if len(channel.topic) <= QUOTE_CHARS else quoted(channel.topic)
+    return imu_recording((decoded for _, _, _, decoded in messages), topic, axis,
                          scenario, ground_truth, where)
 
 
