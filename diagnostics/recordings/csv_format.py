@@ -324,6 +324,12 @@ def iter_csv_segments(source: Source, max_samples: int, *,
     with csv_reader(source, name) as reader:
         pieces = PieceCutter(check_piece_size(max_samples, reader.where), reader.recording)
         rows = 0
+        if reader.step is None:
+            # The first or last time is not a number: no rate to give the pieces, and the file
+            # is refused. Parse it through (bounded) to raise the error where it is.
+            for first, block in reader.blocks():
+                rows = first + block.shape[1]
+            reader.finish(rows)
         for first, block in reader.blocks():
             yield from pieces.add(block[reader.value_columns])
             rows = first + block.shape[1]

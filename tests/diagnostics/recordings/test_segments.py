@@ -533,3 +533,21 @@ def test_pieces_are_read_in_memory_bounded_by_the_piece(
     assert read == n
     assert whole_peak > 16 * n
     assert segmented_peak < bound, segmented_peak
+
+
+@pytest.mark.parametrize("last", ["abc,1\n", "nan,1\n", ",1\n"])
+def test_a_bad_last_time_is_refused_before_any_piece(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, last: str) -> None:
+    """The pieces' rate comes from the first and last times; when the last time is not a
+    number there is none, and the file is refused with the whole read's message before any
+    piece, though blocks full of good rows come first."""
+    path = tmp_path / "bad_end.csv"
+    rows = "".join(f"{i / 1000:.3f},{i}\n" for i in range(2000))
+    path.write_text("time_s,acceleration_m_s2\n" + rows + last)
+    monkeypatch.setattr(csv_format, "READ_BLOCK_BYTES", 4096)
+    with pytest.raises(RecordingError, match=r"row 2001 \(line 2002\), column 1") as whole:
+        read_recording(path)
+    pieces: list[Recording] = []
+    with pytest.raises(RecordingError) as segmented:
+        pieces.extend(read_segments(path, max_samples=100))
+    assert str(segmented.value) == str(whole.value) and not pieces
