@@ -289,8 +289,9 @@ def read_csv(source: Source, *, name: str | None = None) -> Recording:
         channels = reader.empty_channels(reader.n_rows)
         rows = 0
         for first, block in reader.blocks():
-            channels[:, first:first + block.shape[1]] = block[reader.value_columns]
             rows = first + block.shape[1]
+            for i, column in enumerate(reader.value_columns):
+                channels[i, first:rows] = block[column]
         reader.finish(rows)
         return reader.recording(channels[:, :rows], 0)
 
