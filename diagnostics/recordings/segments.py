@@ -66,7 +66,7 @@ def read_segments(source: Source, *, max_samples: int, format: str | None = None
     -----
     Memory: about ``max_samples`` x channels x 8 bytes for the piece being built plus the one
     the caller holds, and a fixed few MB of file blocks (CSV and text 4 MiB blocks, MCAP one
-    chunk, WAV a memory map, MAT v7.3 and TDMS slices), independent of the file's length.
+    chunk, WAV, MAT v7.3 and TDMS one piece read at its offset), independent of the file's length.
     MAT v5 files are read whole (scipy cannot read part of one): there the bound is the file.
     """
     options = ReadOptions(sample_rate_hz, channel, tachometer_channel, units)
