@@ -75,8 +75,10 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Schema
 
 from diagnostics.errors import RecordingError
+from diagnostics.recordings._channels import LISTED, QUOTE_CHARS, quoted
 from diagnostics.recordings._decimal_text import format_batch_messages, parse_batch_message
 from diagnostics.recordings._mcap_writer import Compress, McapWriter
+from diagnostics.recordings._pieces import PieceCutter, sliced
 from diagnostics.recordings.atomic import atomic_files
 from diagnostics.recordings.recording import Recording, is_mesh_key, mesh_key_order
 from diagnostics.recordings.ros2_imu import (
@@ -414,7 +416,7 @@ def read_mcap(source: Source, *, name: str | None = None, topic: str | None = No
     """
     where = describe(source, name)
     if axis is not None and axis not in AXES:
-        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {axis!r})", where,
+        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {quoted(axis)})", where,
                              supply="axis")
     try:
         with _opened(source, where) as fh:
@@ -467,7 +469,22 @@ def _check_magic(fh: BinaryIO, where: str) -> None:
 
 def _corrupt(exc: BaseException, where: str) -> RecordingError:
     return RecordingError(f"the MCAP file is corrupt or truncated ({type(exc).__name__}: "
-                          f"{exc})", where)
+                          f"{_bounded(exc)})", where)
+
+
+def _bounded(exc: BaseException) -> str:
+    """A library's reason, cut to 2 x :data:`QUOTE_CHARS` characters (it may quote bytes)."""
+    reason = str(exc)
+    return reason if len(reason) <= 2 * QUOTE_CHARS else reason[:2 * QUOTE_CHARS] + "..."
+
+
+def _topic_list(topics: Iterable[str]) -> str:
+    """Topics as messages list them: each quoted to :data:`QUOTE_CHARS`, at most
+    :data:`LISTED` of them."""
+    names = sorted(set(topics))
+    shown = [t if len(t) <= QUOTE_CHARS else quoted(t) for t in names[:LISTED]]
+    more = len(names) - LISTED
+    return (", ".join(shown) + (f" and {more} more" if more > 0 else "")) or "none"
 
 
 def _guarded(items: Iterable[Any], where: str) -> Iterator[Any]:
@@ -529,17 +546,18 @@ def _choose_channel(channels: dict[int, Channel], schemas: dict[int, Schema],
                     topic: str | None, where: str) -> Channel:
     """The acceleration channel: ``topic``, else ``/accel``, else the first ROS 2 Imu channel."""
     ordered = [channels[k] for k in sorted(channels)]
-    present = ", ".join(sorted({c.topic for c in ordered})) or "none"
+    present = _topic_list(c.topic for c in ordered)
     if topic is not None:
         matches = [c for c in ordered if c.topic == topic]
         if not matches:
-            raise RecordingError(f"no topic {topic!r} in the file; topics present: {present}",
+            raise RecordingError(f"no topic {quoted(topic)} in the file; topics present: {present}",
                                  where, supply="topic")
         usable = [c for c in matches if c.message_encoding == "json" or is_imu(c, schemas)]
         if not usable:
             schema = schemas.get(matches[0].schema_id)
-            raise RecordingError(f"topic {topic} carries {matches[0].message_encoding!r} "
-                                 f"messages of schema {schema.name if schema else 'none'!r}; "
+            raise RecordingError(f"topic {quoted(topic)} carries "
+                                 f"{quoted(matches[0].message_encoding)} messages of schema "
+                                 f"{quoted(schema.name if schema else 'none')}; "
                                  "readable are JSON sample channels and "
                                  f"{IMU_TYPES[0]}", where, supply="topic")
         return usable[0]
@@ -765,7 +783,11 @@ def _read_json(reader: Any, channels: dict[int, Channel], accel_topic: str,
     per_topic = {t: sum(n for cid, n in counts.items() if cid in channels
                         and channels[cid].topic == t) for t in topics}
     sinks = {t: _Sink(t, where, per_topic[t]) for t in topics}
-    messages = _guarded(reader.iter_messages(topics=topics, log_time_order=False), where)
+    # In log-time order the mcap library opens a chunk when its first message is due; in
+    # insert order it decompresses every chunk and queues all their messages before yielding
+    # the first (mcap 1.x InsertOrderQueue): the whole decompressed file, 370 MB more at 30 M
+    # samples of two channels.
+    messages = _guarded(reader.iter_messages(topics=topics, log_time_order=True), where)
     _parse_behind(((sinks[channel.topic], message.data, message.log_time)
                    for _, channel, message in messages))
     accel, rate, start_ns = sinks[accel_topic].finish()
@@ -813,5 +835,277 @@ def _read_imu(fh: BinaryIO, channel: Channel, axis: str, scenario: dict[str, Any
     """One ``linear_acceleration`` component of a ROS 2 Imu channel (:mod:`.ros2_imu`)."""
     reader = _call(lambda: make_reader(fh, decoder_factories=[decoder_factory()]), where)
     messages = _guarded(reader.iter_decoded_messages(topics=[channel.topic]), where)
-    return imu_recording((decoded for _, _, _, decoded in messages), channel.topic, axis,
+    topic = channel.topic if len(channel.topic) <= QUOTE_CHARS else quoted(channel.topic)
+    return imu_recording((decoded for _, _, _, decoded in messages), topic, axis,
                          scenario, ground_truth, where)
+
+
+# --- In pieces ---------------------------------------------------------------------------------
+
+def iter_mcap_segments(source: Source, max_samples: int, *, name: str | None = None,
+                       topic: str | None = None, axis: str | None = None) -> Iterator[Recording]:
+    """Consecutive pieces of an MCAP recording, read message by message.
+
+    Parameters
+    ----------
+    source : str, path-like, bytes, bytearray, memoryview or binary file object
+    max_samples : int
+        Samples per piece (>= 3; :mod:`diagnostics.recordings._pieces`).
+    name, topic, axis
+        As for :func:`read_mcap`.
+
+    Yields
+    ------
+    Recording
+        Pieces whose samples, concatenated, are :func:`read_mcap`'s, each with the record's
+        sample rate, scenario and ground truth.
+
+    Raises
+    ------
+    RecordingError
+        As :func:`read_mcap`, when the iteration reaches the fault. Each batch is checked as it
+        arrives (sample rate, continuity with the previous batch of its topic, finite samples),
+        with :func:`read_mcap`'s messages.
+
+    Notes
+    -----
+    JSON channels of a file with chunk indexes (every file :func:`write_mcap` writes) are read
+    in log-time order, a chunk at a time: the reader holds the chunks being merged and about
+    one piece. A file without a summary or chunk indexes, and a ROS 2 Imu channel (one sample
+    per message), are read whole and then cut.
+    """
+    where = describe(source, name)
+    if axis is not None and axis not in AXES:
+        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {quoted(axis)})", where,
+                             supply="axis")
+    try:
+        with _opened(source, where) as fh:
+            _check_magic(fh, where)
+            yield from _segments_open(fh, max_samples, topic, axis, where)
+    except OSError as exc:
+        raise io_error(exc, where, "read") from None
+
+
+def _segments_open(fh: BinaryIO, max_samples: int, topic: str | None, axis: str | None,
+                   where: str) -> Iterator[Recording]:
+    reader = _call(lambda: make_reader(fh), where)
+    summary = _call(reader.get_summary, where)
+    if summary is None or not summary.chunk_indexes:
+        fh.seek(0)
+        yield from sliced(_read_open(fh, topic, axis, where), max_samples)
+        return
+    channels, schemas = dict(summary.channels), dict(summary.schemas)
+    chosen = _choose_channel(channels, schemas, topic, where)
+    scenario, ground_truth = _read_metadata(reader, where)
+    if chosen.message_encoding == "cdr":
+        fh.seek(0)
+        yield from sliced(_read_imu(fh, chosen, axis or DEFAULT_AXIS, scenario, ground_truth,
+                                    where), max_samples)
+        return
+    if axis is not None:
+        raise RecordingError(f"axis selects a component of a ROS 2 Imu channel; {chosen.topic} "
+                             "is a JSON sample channel", where, supply="axis")
+    roles = _companion_topics(channels, chosen.topic)
+    forces = mesh_key_order([r for r in roles.values() if r != "tachometer"])
+    order = [chosen.topic] + [t for t, r in roles.items() if r == "tachometer"] \
+        + [next(t for t, r in roles.items() if r == key) for key in forces]
+    counts = summary.statistics.channel_message_counts if summary.statistics else {}
+    for t in order:
+        if counts and not any(n for cid, n in counts.items()
+                              if cid in channels and channels[cid].topic == t):
+            raise RecordingError(f"topic {t} has no messages", where)
+    streams = {t: _TopicBatches(t, where) for t in order}
+    accel = streams[chosen.topic]
+    cutter: PieceCutter | None = None
+    unchecked = order[1:]  # companions whose clock is still to be compared with accel's
+    messages = _guarded(reader.iter_messages(topics=order, log_time_order=True), where)
+    for _, channel, message in messages:
+        stream = streams[channel.topic]
+        stream.add(message.data, message.log_time)
+        if accel.counts and unchecked:
+            for t in [t for t in unchecked if streams[t].counts]:
+                _same_clock(streams[t], accel, where)
+                unchecked.remove(t)
+        if cutter is None and accel.counts:
+            cutter = PieceCutter(max_samples, _piece_maker(accel, "tachometer_v" if
+                                 TOPIC_TACHOMETER in order[1:2] else None, forces,
+                                 scenario, ground_truth, where))
+        ready = min(s.available for s in streams.values())
+        if ready and cutter is not None:
+            yield from cutter.add(np.stack([s.take(ready) for s in [streams[t] for t in order]]))
+        elif max(s.available for s in streams.values()) > max_samples + _MAX_LAG:
+            _lagging(streams, order, where)
+    if not accel.counts:
+        raise RecordingError(f"topic {chosen.topic} has no messages", where)
+    for t in order[1:]:
+        if not streams[t].counts:
+            raise RecordingError(f"topic {t} has no messages", where)
+    if any(s.available for s in streams.values()):
+        _lagging(streams, order, where)
+    assert cutter is not None
+    yield from cutter.close()
+
+
+#: Samples one topic may run ahead of another before the reader calls their clocks different.
+_MAX_LAG = 1 << 20
+
+
+def _piece_maker(accel: _TopicBatches, tachometer: str | None, forces: list[str],
+                 scenario: dict[str, Any] | None, ground_truth: dict[str, Any] | None,
+                 where: str) -> Any:
+    """``make(channels, first)`` for the pieces (rows: acceleration, tachometer, forces)."""
+    rate = accel.rates[0]
+    start_s = accel.first_ns / 1e9
+
+    def make(rows: np.ndarray, first: int) -> Recording:
+        for row in rows:
+            row.flags.writeable = False
+        k = 2 if tachometer else 1
+        return Recording(
+            sample_rate_hz=rate,
+            start_time_s=start_s if first == 0 else start_s + first / rate,
+            acceleration_m_s2=rows[0],
+            tachometer_v=rows[1] if tachometer else None,
+            mesh_forces_n={key: rows[k + i] for i, key in enumerate(forces)},
+            scenario=scenario, ground_truth=ground_truth, source=where, format="mcap")
+
+    return make
+
+
+def _same_clock(stream: _TopicBatches, accel: _TopicBatches, where: str) -> None:
+    """A companion topic's first batch: the acceleration's rate and first sample."""
+    rate = accel.rates[0]
+    if abs(stream.rates[0] - rate) > 1e-9 * rate:
+        raise RecordingError(f"topic {stream.topic} is sampled at {stream.rates[0]!r} Hz but "
+                             f"{accel.topic} at {rate!r} Hz; channels must share one clock",
+                             where)
+    if abs(stream.first_ns - accel.first_ns) > 0.5e9 / rate:
+        raise RecordingError(f"topic {stream.topic} starts at {stream.first_ns / 1e9:.9f} s but "
+                             f"{accel.topic} at {accel.first_ns / 1e9:.9f} s; channels must "
+                             "cover the same samples", where)
+
+
+def _lagging(streams: dict[str, _TopicBatches], order: list[str], where: str) -> None:
+    """Refuse topics that do not cover the same samples (one has samples the other lacks)."""
+    accel = streams[order[0]]
+    for t in order[1:]:
+        s = streams[t]
+        if s.total != accel.total:
+            raise RecordingError(f"topic {t} has {s.total} samples from "
+                                 f"{s.first_ns / 1e9:.9f} s but {accel.topic} has "
+                                 f"{accel.total} from {accel.first_ns / 1e9:.9f} s; channels "
+                                 "must cover the same samples", where)
+
+
+class _TopicBatches:
+    """One topic's batches as they arrive, each checked against the previous one."""
+
+    def __init__(self, topic: str, where: str) -> None:
+        self.topic = topic
+        self.where = where
+        self.parts: list[np.ndarray] = []
+        self.available = 0
+        self.total = 0
+        self.first_ns = 0
+        self.rates: list[float] = []  # the first only, and
+        self.counts: list[int] = []  # the number of messages so far (len)
+        self.prev: tuple[int, int] | None = None  # previous batch's (start ns, count)
+
+    def _place(self, index: int, log_time: int) -> str:
+        return f"topic {self.topic}, message {index} (log time {log_time} ns)"
+
+    def add(self, data: bytes, log_time: int) -> None:
+        k = len(self.counts)
+        buf = np.frombuffer(data, dtype=np.uint8)
+        scratch = np.empty(buf.size // 2 + 1)
+        ok, sec, nsec, rate, count = parse_batch_message(buf, scratch, 0)
+        if ok:
+            samples = scratch[:count].copy()
+        else:
+            sec, nsec, rate, samples = _decode_json(data, self._place(k, log_time), self.where)
+            count = samples.size
+        start = int(sec) * 1_000_000_000 + int(nsec)
+        rate = float(rate)
+        if k == 0:
+            if not (math.isfinite(rate) and rate > 0):
+                raise RecordingError(f"{self._place(0, log_time)}: sample_rate_hz must be "
+                                     f"a positive number (given {rate!r})", self.where)
+            self.rates.append(rate)
+            self.first_ns = start
+        else:
+            first_rate = self.rates[0]
+            if abs(rate - first_rate) > 1e-9 * first_rate:
+                raise RecordingError(f"{self._place(k, log_time)}: sample_rate_hz is "
+                                     f"{rate!r} but the first message has {first_rate!r}; one "
+                                     "topic must keep one sample rate", self.where)
+            assert self.prev is not None
+            step_ns = 1e9 / first_rate
+            expected = self.prev[0] + self.prev[1] * step_ns
+            gap = start - expected
+            if abs(gap) > 0.5 * step_ns:
+                raise RecordingError(
+                    f"{self._place(k, log_time)}: the batch starts at {start / 1e9:.9f} s but "
+                    f"the previous one's {self.prev[1]} samples end at {expected / 1e9:.9f} s, "
+                    f"a {'gap' if gap > 0 else 'overlap'} of {abs(gap) / step_ns:.3g} samples; "
+                    "batches must follow each other within half a sample", self.where)
+        finite = np.isfinite(samples)
+        if not finite.all():
+            j = int(np.argmin(finite))
+            raise RecordingError(f"{self._place(k, log_time)}: sample {j} is "
+                                 f"{float(samples[j])!r}; every sample must be a finite number",
+                                 self.where)
+        self.prev = (start, int(count))
+        self.counts.append(int(count))
+        if count:
+            self.parts.append(samples)
+            self.available += int(count)
+            self.total += int(count)
+
+    def take(self, n: int) -> np.ndarray:
+        """The next ``n`` samples (``n <= available``)."""
+        out = []
+        need = n
+        while need:
+            head = self.parts[0]
+            if head.size <= need:
+                out.append(self.parts.pop(0))
+                need -= head.size
+            else:
+                out.append(head[:need])
+                self.parts[0] = head[need:]
+                need = 0
+        self.available -= n
+        return out[0] if len(out) == 1 else np.concatenate(out)
+
+
+def mcap_length(source: Source, *, name: str | None = None, topic: str | None = None,
+                axis: str | None = None) -> tuple[int, float | None, bool]:
+    """(samples, rate or None, exact) of the acceleration channel, from the summary's message
+    count and the first message: JSON channels count messages x the first batch's samples
+    (not exact when batches differ), a ROS 2 Imu channel its messages (exact, no rate). A file
+    without a summary or statistics is read whole."""
+    where = describe(source, name)
+    try:
+        with _opened(source, where) as fh:
+            _check_magic(fh, where)
+            reader = _call(lambda: make_reader(fh), where)
+            summary = _call(reader.get_summary, where)
+            if summary is None or summary.statistics is None or not summary.chunk_indexes:
+                fh.seek(0)
+                record = _read_open(fh, topic, axis, where)
+                return record.n_samples, record.sample_rate_hz, True
+            channels, schemas = dict(summary.channels), dict(summary.schemas)
+            chosen = _choose_channel(channels, schemas, topic, where)
+            count = sum(n for cid, n in summary.statistics.channel_message_counts.items()
+                        if cid in channels and channels[cid].topic == chosen.topic)
+            if chosen.message_encoding == "cdr":
+                return count, None, True
+            if count == 0:
+                raise RecordingError(f"topic {chosen.topic} has no messages", where)
+            messages = _guarded(reader.iter_messages(topics=[chosen.topic]), where)
+            _, _, message = next(iter(messages))
+            stream = _TopicBatches(chosen.topic, where)
+            stream.add(message.data, message.log_time)
+            return count * stream.counts[0], stream.rates[0], count == 1
+    except OSError as exc:
+        raise io_error(exc, where, "read") from None
