@@ -90,10 +90,17 @@ def read_text(source: Source, *, name: str | None = None,
     options = options or ReadOptions()
     where = describe(source, name)
     label = None if is_path(source) else where
+    source = _rereadable(source, where)
     layout = _survey(source, where)
     values = np.empty((layout.n_rows, len(layout.names)), dtype=np.float64)
+    filled = 0
     for first, block in _rows(source, layout, where):
         values[first:first + block.shape[0]] = block
+        filled = first + block.shape[0]
+    if filled != layout.n_rows:
+        raise RecordingError(f"the file changed while it was read ({layout.n_rows} rows "
+                             f"counted, {filled} read); read it again once it is complete",
+                             where)
     time_col, rate, start_s = layout.clock(options, where)
     channels = {n: values[:, i] for i, n in enumerate(layout.names) if i != time_col}
     return build(where, "text", rate, channels, options, what="column", label=label,
@@ -108,6 +115,7 @@ def iter_text_segments(source: Source, max_samples: int, *, name: str | None = N
     options = options or ReadOptions()
     where = describe(source, name)
     label = None if is_path(source) else where
+    source = _rereadable(source, where)
     layout = _survey(source, where)
     time_col, rate, start_s = layout.clock(options, where)
     names = [n for i, n in enumerate(layout.names) if i != time_col]
@@ -196,6 +204,12 @@ def text_length(source: Source, *, name: str | None = None,
 
 #: Bytes :func:`text_length` reads.
 _HEAD_BYTES = 1 << 16
+
+
+def _rereadable(source: Source, where: str) -> Source:
+    """A source that can be read twice (the survey, then the parse): a path as it is, and the
+    content of bytes or a file object (read once, from its current position)."""
+    return source if is_path(source) else bytes(buffer_of(source, where))  # type: ignore[arg-type]
 
 
 def _survey(source: Source, where: str) -> _Layout:

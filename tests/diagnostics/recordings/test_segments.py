@@ -406,6 +406,31 @@ def test_pieces_of_an_acquisition_file_are_the_whole_read(tmp_path: Path, kind: 
     assert_pieces_are_the_record(pieces, whole, 1000)
 
 
+@pytest.mark.parametrize("how", ["bytes", "file object"])
+@pytest.mark.parametrize("kind", list(_WRITERS))
+def test_content_and_file_objects_read_as_the_path_does(tmp_path: Path, kind: str,
+                                                        how: str) -> None:
+    """An upload reaches the readers as an open file or as bytes, never as a path: the samples
+    must be the path's, whole and in pieces (a reader that reads its source twice, as the text
+    survey does, must not find the file object spent the second time)."""
+    write, suffix = _WRITERS[kind]
+    options = write(tmp_path / "rec")
+    path = (tmp_path / "rec").with_suffix(suffix)
+    whole = read_recording(path, **options)
+    fmt = "text" if suffix == ".txt" else suffix[1:]
+
+    def source():
+        return path.read_bytes() if how == "bytes" else open(path, "rb")  # noqa: SIM115
+
+    as_given = read_recording(source(), format=fmt, name="upload", **options)
+    np.testing.assert_array_equal(as_given.acceleration_m_s2, whole.acceleration_m_s2)
+    np.testing.assert_array_equal(as_given.tachometer_v, whole.tachometer_v)
+    assert as_given.sample_rate_hz == whole.sample_rate_hz
+    pieces = list(read_segments(source(), max_samples=1000, format=fmt, name="upload",
+                                **options))
+    assert_pieces_are_the_record(pieces, as_given, 1000)
+
+
 @pytest.mark.parametrize("kind", ["wav-float", "mat-v7.3", "tdms"])
 def test_a_nan_in_a_later_piece_is_named_by_its_index_in_the_record(tmp_path: Path,
                                                                       kind: str) -> None:
