@@ -14,9 +14,11 @@ benchmark's judgeable set).
 
 Each gear set: ``Z_p`` in 17-35, ``Z_s`` in 19-80 (``Z_s != Z_p``), ``Z_r = Z_s + 2 Z_p``, ``N`` in
 3-6 equally spaced with ``(Z_s + Z_r)/N`` whole and the planets' tip circles clear of each other,
-no two families on the same fractional order; ring fixed (70 %) or sun fixed. Each record: carrier
-speed uniform between 3 rev/s and the lower of 8 rev/s and the speed that puts the mesh frequency
-at half the set's first natural frequency (the quasi-static regime of ``bench/attribution.py``),
+no two families on the same fractional order; ring fixed (70 %) or sun fixed; families separable
+in at most ``MAX_REVOLUTIONS`` revolutions and a quasi-static speed limit (below) of at least
+``MIN_SPEED_CAP_HZ`` (else redrawn: short records). Each record: carrier speed uniform between
+4 rev/s and the lower of 8 rev/s and the speed that puts the mesh frequency at half the set's
+first natural frequency (the quasi-static regime of ``bench/attribution.py``),
 run-out 5-40 um ("am+fm", the physical run-out), run-out angle uniform, white noise at an SNR
 uniform in 0-30 dB, speed drift up to 2 %, tachometer on, 12.8 kHz, and as many revolutions as
 the resolution check asks (times 1.25, at least 24): short records, so the benchmark runs in
@@ -39,6 +41,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
 
 import argparse  # noqa: E402
 import csv  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -53,15 +56,20 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 SEED = 20261217
-TRAIN_SETS, EVAL_SETS, PER_SET = 10, 6, 15
+TRAIN_SETS, EVAL_SETS, PER_SET = 10, 6, 14
 QUICK_TRAIN_SETS, QUICK_EVAL_SETS, QUICK_PER_SET = 3, 2, 4
 HEALTHY_SHARE = 0.25
 SAMPLE_RATE_HZ = 12_800.0
 SNR_RANGE_DB = (0.0, 30.0)
 RUNOUT_RANGE_UM = (5.0, 40.0)
 DRIFT_MAX = 0.02
-CARRIER_RANGE_HZ = (3.0, 8.0)
+CARRIER_RANGE_HZ = (4.0, 8.0)
 MIN_REVOLUTIONS = 24
+#: Gear sets whose families need more revolutions than this to separate (times 1.25), or
+#: whose quasi-static speed limit is below ``MIN_SPEED_CAP_HZ``, are redrawn: their records
+#: would cost the benchmark most of its time.
+MAX_REVOLUTIONS = 60
+MIN_SPEED_CAP_HZ = 5.0
 WORKERS = 2
 CLASSES = ("healthy", "sun", "ring", "planet")
 MANIFEST_FIELDS = ("index", "file", "status", "error", "fault_member", "fault_planet",
@@ -113,7 +121,8 @@ def draw_gearsets(rng: np.random.Generator, count: int) -> list[dict]:
             continue
         table = {"sun_teeth": zs, "planet_teeth": zp, "ring_teeth": zr, "n_planets": n,
                  "fixed": fixed}
-        if _usable(table):
+        if _usable(table) and _revolutions_needed(table) <= MAX_REVOLUTIONS \
+                and _speed_cap_hz(table) >= MIN_SPEED_CAP_HZ:
             keys.add(key)
             out.append(table)
     return out
@@ -150,7 +159,7 @@ def make_specs(rng: np.random.Generator, gearsets: list[dict], per_set: int) -> 
         gs = _gearset(table)
         members = [m for m in ("sun", "ring", "planet") if m != table["fixed"]]
         cap = min(CARRIER_RANGE_HZ[1], _speed_cap_hz(table))
-        lo = min(CARRIER_RANGE_HZ[0], 0.8 * cap)
+        lo = CARRIER_RANGE_HZ[0]
         revs = _revolutions_needed(table)
         healthy = max(1, round(per_set * HEALTHY_SHARE))
         labels = ["healthy"] * healthy + [members[i % len(members)] for i in range(per_set - healthy)]
@@ -216,12 +225,17 @@ def run_one(job: tuple[dict, str, str]) -> dict:
     t0 = time.perf_counter()
     simulated = False
     try:
-        if not path.exists():
-            clean = simulate_recording(_scenario(spec))
+        scenario = _scenario(spec)
+        if not _written(path, scenario):
+            clean = simulate_recording(scenario)
             x = np.asarray(clean.acceleration_m_s2)
             noise = float(np.std(x)) / 10.0 ** (spec["snr_db"] / 20.0)
+            # The noise is added after the simulation, at an SNR against the clean record's RMS
+            # (as bench/attribution.py does); the written scenario says how much.
+            table = dict(clean.scenario)
+            table["sensor"] = {**table["sensor"], "noise_rms_m_s2": noise}
             write_recording(dataclasses.replace(clean, acceleration_m_s2=add_noise(
-                x, noise, spec["seed"])), path)
+                x, noise, spec["seed"]), scenario=table), path)
             simulated = True
     except Exception as exc:  # noqa: BLE001 - a failed record is reported, not fatal
         row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
@@ -229,6 +243,24 @@ def run_one(job: tuple[dict, str, str]) -> dict:
     key = (row["sun_teeth"], row["planet_teeth"], row["ring_teeth"], row["n_planets"])
     result = record_features(path, spec["fault_member"], key, cache_dir=cache)
     return {"row": row, "result": result, "t": time.perf_counter() - t0, "simulated": simulated}
+
+
+def _written(path: Path, scenario) -> bool:
+    """Whether ``path`` holds the record of ``scenario`` already (a rerun reuses it; a changed
+    design, whose index now names another record, is simulated again)."""
+    from diagnostics.recordings.file_io import read_recording
+
+    if not path.exists():
+        return False
+    try:
+        written = dict(read_recording(path).scenario or {})
+    except Exception:  # noqa: BLE001 - a damaged file is written again
+        return False
+    wanted = json.loads(scenario.model_dump_json())
+    for table in (written, wanted):
+        table["sensor"] = {k: v for k, v in (table.get("sensor") or {}).items()
+                           if k != "noise_rms_m_s2"}
+    return json.dumps(written, sort_keys=True) == json.dumps(wanted, sort_keys=True)
 
 
 def write_dataset(directory: Path, specs: list[dict], cache: Path, workers: int) -> None:

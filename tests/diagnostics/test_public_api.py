@@ -9,6 +9,7 @@ import sys
 import pytest
 
 PACKAGES = ("diagnostics", "diagnostics.recordings", "diagnostics.orders", "diagnostics.attribution",
+            "diagnostics.learned",
             "simulator", "service")
 
 
