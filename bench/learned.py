@@ -65,7 +65,7 @@ RUNOUT_RANGE_UM = (5.0, 40.0)
 DRIFT_MAX = 0.02
 CARRIER_RANGE_HZ = (4.0, 8.0)
 MIN_REVOLUTIONS = 24
-#: Gear sets whose families need more revolutions than this to separate (times 1.25), or
+#: Gear sets whose records would need more revolutions than this (the 1.25 margin included), or
 #: whose quasi-static speed limit is below ``MIN_SPEED_CAP_HZ``, are redrawn: their records
 #: would cost the benchmark most of its time.
 MAX_REVOLUTIONS = 60
