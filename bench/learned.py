@@ -28,8 +28,10 @@ The model (:class:`diagnostics.learned.model.LearnedAttributor`) is trained on t
 dataset's features and evaluated on the evaluation dataset, which it refuses if a gear set is
 shared; the rule-based verdict on the same evaluation records is the report's top attribution
 (``healthy`` without one). Prints the counts, both accuracies and confusion matrices, the
-per-class recall of each and a paragraph computed from them; writes the model to
-``WORK/model.zip``. Exits 0 whatever the outcome.
+per-class recall of each, a cross-validation by record against one by gear set, the model's
+permutation importances and a paragraph computed from them; writes them to
+``bench/learned-results.md`` (not with ``--quick``) and the model to ``WORK/model.zip``. Exits 0
+whatever the outcome.
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+RESULTS_MD = ROOT / "bench" / "learned-results.md"
 SEED = 20261217
 TRAIN_SETS, EVAL_SETS, PER_SET = 10, 6, 14
 QUICK_TRAIN_SETS, QUICK_EVAL_SETS, QUICK_PER_SET = 3, 2, 4
@@ -263,15 +266,18 @@ def _written(path: Path, scenario) -> bool:
     return json.dumps(written, sort_keys=True) == json.dumps(wanted, sort_keys=True)
 
 
-def write_dataset(directory: Path, specs: list[dict], cache: Path, workers: int) -> None:
-    """Write (or complete) a dataset directory: recordings and ``manifest.csv``."""
+def write_dataset(directory: Path, specs: list[dict], cache: Path, workers: int) -> int:
+    """Write (or complete) a dataset directory: recordings and ``manifest.csv``; returns the
+    number of recordings simulated (the others were there already)."""
     directory.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
+    simulated = 0
     t0 = time.perf_counter()
     jobs = [(s, str(directory), str(cache)) for s in specs]
     with ProcessPoolExecutor(workers) as pool:
         for i, out in enumerate(pool.map(run_one, jobs), 1):
             rows.append(out["row"])
+            simulated += out["simulated"]
             if i % 10 == 0 or i == len(jobs):
                 print(f"  {directory.name}: {i}/{len(jobs)} records, "
                       f"{time.perf_counter() - t0:.0f} s", flush=True)
@@ -282,6 +288,7 @@ def write_dataset(directory: Path, specs: list[dict], cache: Path, workers: int)
         writer.writeheader()
         writer.writerows(rows)
     tmp.replace(directory / "manifest.csv")
+    return simulated
 
 
 def read_features(directory: Path, cache: Path, workers: int):
@@ -333,7 +340,8 @@ def pct(k: int, n: int) -> str:
     return f"{100.0 * k / n:5.1f} % ({k}/{n})" if n else "  -  (0/0)"
 
 
-def explain(truth: list[str], rule: list[str], learned: list[str], snr: list[float]) -> str:
+def explain(truth: list[str], rule: list[str], learned: list[str], snr: list[float],
+            leaning: list[str]) -> str:
     """Where each wins, by class and by SNR band, and the likely reason, from the numbers."""
     parts = []
     for cls in CLASSES:
@@ -372,9 +380,9 @@ def explain(truth: list[str], rule: list[str], learned: list[str], snr: list[flo
             f"faults given to the wrong member: rules {swap_rule}, learned {swap_learned}. ")
     if miss_rule > miss_learned:
         text += ("The learned model finds faults the rules' detector leaves below its threshold: "
-                 "it weighs several sub-threshold figures together (the family's summed power, "
-                 "its p-value, its planet-separated contrast), where the rules ask one "
-                 "calibrated question per family. ")
+                 "it draws its own boundary in the features it leans on most ("
+                 + ", ".join(leaning) + "), below the thresholds the rules require of every "
+                 "family. ")
     if fa_learned > fa_rule:
         text += ("That sensitivity costs false alarms: the rules' threshold is set from the "
                  "noise statistics (a false-alarm rate by design), the model's only from the "
@@ -397,6 +405,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="a few records, for a smoke run")
     parser.add_argument("--workers", type=int, default=WORKERS)
     parser.add_argument("--seed", type=int, default=SEED)
+    parser.add_argument("--output", type=Path, default=None,
+                        help=f"write the tables there too (default: {RESULTS_MD.name} beside this "
+                        "script, except with --quick)")
     args = parser.parse_args(argv)
 
     from diagnostics.learned.model import LearnedAttributor
@@ -414,10 +425,13 @@ def main(argv: list[str] | None = None) -> int:
         train_dir, eval_dir = args.work / f"{tag}-train", args.work / f"{tag}-eval"
         print(f"writing the datasets under {args.work} ({n_train} training and {n_eval} "
               f"evaluation gear sets, {per} records each)", flush=True)
-        write_dataset(train_dir, make_specs(rng, sets[:n_train], per), cache, args.workers)
-        write_dataset(eval_dir, make_specs(rng, sets[n_train:], per), cache, args.workers)
+        simulated = write_dataset(train_dir, make_specs(rng, sets[:n_train], per), cache,
+                                  args.workers)
+        simulated += write_dataset(eval_dir, make_specs(rng, sets[n_train:], per), cache,
+                                   args.workers)
     else:
         train_dir, eval_dir = args.train, args.eval
+        simulated = 0
     train = read_features(train_dir, cache, args.workers)
     evaluation = read_features(eval_dir, cache, args.workers)
     t_data = time.perf_counter() - t0
@@ -442,8 +456,9 @@ def main(argv: list[str] | None = None) -> int:
            f"({dict(sorted(Counter(truth).items()))}; {len(evaluation.refused)} refused) from "
            f"{eval_dir}: {sets_of(evaluation)}. No evaluation gear set is in the training "
            "(checked).\n",
-           f"Wall time {time.perf_counter() - t0:.0f} s ({t_data:.0f} s of it simulating and "
-           f"diagnosing, {args.workers} workers).\n",
+           f"Wall time {time.perf_counter() - t0:.0f} s with {args.workers} workers ({t_data:.0f} s "
+           f"of it making and reading the datasets; {simulated} recordings simulated in this "
+           "run, the others and their features reused from the work folder).\n",
            f"Accuracy on the evaluation records: rules {pct(sum(map(str.__eq__, truth, rule)), len(truth))}, "
            f"learned {pct(sum(map(str.__eq__, truth, learned)), len(truth))}.\n",
            "## Rule-based attribution (top attribution, or healthy)\n",
@@ -463,10 +478,70 @@ def main(argv: list[str] | None = None) -> int:
                          pct(sum(truth[i] == rule[i] for i in idx), len(idx)),
                          pct(sum(truth[i] == learned[i] for i in idx), len(idx))])
         out += ["## Accuracy by SNR band\n", table(["SNR", "rules", "learned"], rows) + "\n"]
-    out += ["## Where each wins\n", explain(truth, rule, learned, snr or [math.nan] * len(truth))
+    ranked = importance(model, evaluation.features, truth, args.seed)
+    by_record, by_set = cross_validation(train, args.seed)
+    spread = 100 * math.sqrt(by_set * (1 - by_set) / max(len(train.labels), 1))
+    noise = f"the folds' sampling noise (+/- {spread:.1f} points)"
+    if abs(by_record - by_set) * 100 < 2 * spread:
+        verdict = (f"within {noise}: these features carry little of a gear set's identity, so the "
+                   "split guards against a leak this feature set does not show")
+    else:
+        verdict = f"more than {noise}: records of one gear set are not independent examples"
+    out += ["## Split by record against split by gear set\n",
+            f"Five-fold cross-validation of the same model on the training dataset: "
+            f"{100 * by_record:.1f} % when the folds are drawn by record (a gear set's records on "
+            f"both sides of a fold), {100 * by_set:.1f} % when they are drawn by gear set "
+            f"(scikit-learn's `GroupKFold`); in-sample accuracy "
+            f"{100 * np.mean(np.array(model.predict(train.features)) == np.array(train.labels)):.1f} %. "
+            f"The difference is {verdict}.\n"]
+    out += ["## What the model leans on\n",
+            "Permutation importance on the evaluation records (scikit-learn's "
+            "`permutation_importance`, 20 repeats: the accuracy lost when one feature's values "
+            "are shuffled among the records), the eight largest:\n",
+            table(["feature", "accuracy lost"],
+                  [[n, f"{m:+.3f} +/- {s:.3f}"] for n, m, s in
+                   ranked[:8]]) + "\n"]
+    out += ["## Where each wins\n", explain(truth, rule, learned, snr or [math.nan] * len(truth),
+                                             [n for n, _, _ in ranked[:3]])
             + "\n"]
-    print("\n".join(out))
+    text = "\n".join(out)
+    print(text)
+    output = args.output or (None if args.quick else RESULTS_MD)
+    if output is not None:
+        output.write_text(text)
     return 0
+
+
+def cross_validation(train, seed: int) -> tuple[float, float]:
+    """Mean accuracy of five-fold cross-validation by record and by gear set."""
+    from sklearn.model_selection import GroupKFold, StratifiedKFold
+
+    from diagnostics.learned.model import LearnedAttributor
+
+    x, y = train.features, np.asarray(train.labels, dtype=object)
+    groups = [str(g) for g in train.gear_sets]
+
+    def score(splits) -> float:
+        right = 0
+        for tr, te in splits:
+            m = LearnedAttributor.train(x[tr], y[tr], [train.gear_sets[i] for i in tr], seed=seed)
+            right += int(np.sum(np.array(m.predict(x[te]), dtype=object) == y[te]))
+        return right / len(y)
+
+    by_record = score(StratifiedKFold(5, shuffle=True, random_state=seed).split(x, y))
+    by_set = score(GroupKFold(5).split(x, y, groups))
+    return by_record, by_set
+
+
+def importance(model, features: np.ndarray, truth: list[str], seed: int) -> list[tuple]:
+    """``(feature, mean, std)`` of the permutation importance, largest first."""
+    from sklearn.inspection import permutation_importance
+
+    result = permutation_importance(model.estimator, features, np.asarray(truth, dtype=object),
+                                    n_repeats=20, random_state=seed, scoring="accuracy")
+    order = np.argsort(result.importances_mean)[::-1]
+    return [(model.feature_names[i], float(result.importances_mean[i]),
+             float(result.importances_std[i])) for i in order]
 
 
 def _snr_of(directory: Path, files: tuple[str, ...]) -> list[float]:
