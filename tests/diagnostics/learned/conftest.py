@@ -24,7 +24,7 @@ CARRIER_HZ = 10.0
 
 @functools.cache
 def record(gearset: str = "paper", member: str | None = None, planet: int | None = None,
-           noise_rms_m_s2: float = 0.01) -> Recording:
+           noise_rms_m_s2: float = 0.01, duration_s: float = 3.0) -> Recording:
     """A short record of a gear set, healthy or with a 20 um run-out of ``member``."""
     gs = GEARSETS[gearset]
     faults = []
@@ -37,6 +37,6 @@ def record(gearset: str = "paper", member: str | None = None, planet: int | None
     scenario = scenario_from_dict({
         "gearset": gs, "operating": {"mesh_frequency_hz": CARRIER_HZ * mesh_order},
         "model": {"convention": "physical", "fm_form": "phase"}, "faults": faults,
-        "sensor": {"sample_rate_hz": 12_000.0, "duration_s": 3.0, "tachometer": True,
+        "sensor": {"sample_rate_hz": 12_000.0, "duration_s": duration_s, "tachometer": True,
                    "noise_rms_m_s2": noise_rms_m_s2}})
     return simulate_recording(scenario)

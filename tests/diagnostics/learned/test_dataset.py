@@ -119,3 +119,21 @@ def test_manifest_without_a_contract_column_is_refused(tmp_path: Path) -> None:
 def test_directory_without_a_manifest_is_refused(tmp_path: Path) -> None:
     with pytest.raises(InputError, match="no manifest.csv"):
         read_manifest(tmp_path)
+
+
+def test_record_the_diagnosis_refuses_is_kept_apart_with_its_reason(tmp_path: Path) -> None:
+    """A record of 5 carrier revolutions cannot separate the families (the resolution check
+    asks for about 20 on this set): it gets no features, the rule verdict ``refused`` and the
+    diagnosis's message, which names the file."""
+    directory = tmp_path / "dataset"
+    directory.mkdir()
+    write_recording(record("paper", duration_s=0.5), directory / "000000.mcap")
+    with (directory / "manifest.csv").open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(MANIFEST_HEADER)
+        writer.writerow([0, "000000.mcap", "ok", "", "healthy", "", 0.0, 80, 30, 140, 4])
+    data = dataset_features(directory)
+    assert data.features.shape == (0, len(FEATURE_NAMES))
+    (refused,) = data.refused
+    assert refused.rule == "refused" and refused.features is None
+    assert "000000.mcap" in refused.error and "revolutions" in refused.error
