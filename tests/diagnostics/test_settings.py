@@ -56,6 +56,7 @@ INVALID: dict[str, object] = {
     "baseline_min_z": 0.0,
     "baseline_min_lines": 0,
     "baseline_snr_cap_db": 0.0,
+    "max_segment_samples": 1000,
 }
 
 
