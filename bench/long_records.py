@@ -101,15 +101,44 @@ def synthesise(n_samples: int, seed: int = SEED, fault: RunOut | None = FAULT,
     accel = np.empty(n_samples)
     tacho = np.empty(n_samples)
     rng = np.random.default_rng(seed)
+    period = period_samples(fault, sample_rate_hz, carrier_hz)
+    clean_period = tacho_period = None
+    if period is not None and period < n_samples:
+        clean_period, tacho_period = _clean(0, period, fault, sample_rate_hz, carrier_hz)
     for first in range(0, n_samples, block):
         count = min(block, n_samples - first)
-        t = np.arange(first, first + count, dtype=np.float64) / sample_rate_hz
-        revs = carrier_hz * t
-        theta = 2.0 * math.pi * revs
-        accel[first:first + count] = transducer_signal(MACHINE, fault, theta)
-        accel[first:first + count] += rng.normal(0.0, noise_rms, count)
-        tacho[first:first + count] = pulse_train(revs, np.full(count, carrier_hz),
-                                                 sample_rate_hz)
+        if clean_period is None:
+            clean, tach = _clean(first, count, fault, sample_rate_hz, carrier_hz)
+        else:                           # the noise-free record repeats: tile one period
+            idx = np.arange(first, first + count) % period
+            clean, tach = clean_period[idx], tacho_period[idx]
+        accel[first:first + count] = clean + rng.normal(0.0, noise_rms, count)
+        tacho[first:first + count] = tach
+    return accel, tacho
+
+
+def period_samples(fault: RunOut | None, sample_rate_hz: float = SAMPLE_RATE_HZ,
+                   carrier_hz: float = CARRIER_HZ) -> int | None:
+    """Samples after which the noise-free record repeats exactly, or None.
+
+    At a constant carrier speed with a whole number ``S`` of samples per carrier revolution
+    (17 920 here), the signal's orders are whole (mesh, windows) except the fault's ``rho =
+    p / q`` (14/3 for a planet of 80/30/140): it repeats every ``q`` revolutions.
+    """
+    per_rev = sample_rate_hz / carrier_hz
+    if abs(per_rev - round(per_rev)) > 1e-9:
+        return None
+    q = 1 if fault is None else GEARSET.relative_order(fault.member).denominator
+    return int(round(per_rev)) * q
+
+
+def _clean(first: int, count: int, fault: RunOut | None, sample_rate_hz: float,
+           carrier_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Noise-free acceleration and tachometer of samples ``first .. first + count - 1``."""
+    t = np.arange(first, first + count, dtype=np.float64) / sample_rate_hz
+    revs = carrier_hz * t
+    accel = transducer_signal(MACHINE, fault, 2.0 * math.pi * revs)
+    tacho = pulse_train(revs, np.full(count, carrier_hz), sample_rate_hz)
     return accel, tacho
 
 
@@ -159,8 +188,8 @@ from service.usecases import diagnose_source
 result = diagnose_source(sys.argv[1])
 wall = time.perf_counter() - t0
 r = result.report
-print(json.dumps({"wall_s": wall, "peak_mb": hwm_mb(), "top": [r.attributions[0].source, r.attributions[0].planet]
-                  if r.attributions else None, "duration_s": r.record.duration_s,
+top = [r.attributions[0].source, r.attributions[0].planet] if r.attributions else None
+print(json.dumps({"wall_s": wall, "peak_mb": hwm_mb(), "top": top, "duration_s": r.record.duration_s,
                   "revolutions": r.record.revolutions,
                   "warnings": list(r.warnings), "ambiguities": list(r.ambiguities)}))
 """

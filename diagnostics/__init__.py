@@ -37,6 +37,7 @@ _EXPORTS = {
     "DiagnosisSettings": "diagnostics.settings",
     "DEFAULT_SETTINGS": "diagnostics.settings",
     "planet_pass_windows": "diagnostics.planet_pass",
+    "diagnose_segments": "diagnostics.segmented",
     # the report
     "DiagnosisReport": "diagnostics.report",
     "RecordSummary": "diagnostics.report",

@@ -191,10 +191,10 @@ def _parts(pieces: Iterator[Recording], size: int) -> Iterator[Recording]:
     for piece in pieces:
         if piece.n_samples <= size:
             yield piece
-            continue
-        for first in range(0, piece.n_samples, size):
-            yield _view(piece, first, min(first + size, piece.n_samples))
-        del piece
+        else:
+            for first in range(0, piece.n_samples, size):
+                yield _view(piece, first, min(first + size, piece.n_samples))
+        del piece                       # before the next piece is read
 
 
 def _view(record: Recording, first: int, stop: int) -> Recording:

@@ -15,7 +15,7 @@ this module costs only the scenario and mode models, so that a bad file is repor
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
@@ -94,6 +94,12 @@ def diagnose_source(source: RecordSource, gear_tables: Mapping[str, Any] | None 
                     where: str | None = None, settings: Any = None) -> Diagnosis:
     """Diagnose a recording given as a path, bytes or a binary file object.
 
+    The record is read and diagnosed in segments of ``settings.max_segment_samples`` samples
+    (:func:`diagnostics.recordings.segments.read_segments`, :func:`diagnostics.segmented.
+    diagnose_segments`), so that a record of any length is diagnosed in bounded memory; a record
+    of one segment gets exactly :func:`diagnostics.diagnosis.diagnose`'s report. A baseline is
+    read through its first segment.
+
     Parameters
     ----------
     source : path, bytes or binary file
@@ -133,12 +139,23 @@ def diagnose_source(source: RecordSource, gear_tables: Mapping[str, Any] | None 
     """
     options = {"topic": topic, "axis": axis, "sample_rate_hz": sample_rate_hz, "channel": channel,
                "tachometer_channel": tachometer_channel, "units": units}
-    record = _read_recording(source, name=name, **options)
+    segment = _segment_samples(settings)
+    pieces = _read_segments(source, max_samples=segment, name=name, **options)
+    record = _first(pieces)
     reference = None
     if baseline is not None:
-        reference = _read_recording(baseline, name=baseline_name, **options)
-    # Loaded after the records are read: a bad file is reported before the pipeline is imported.
-    from diagnostics.diagnosis import diagnose, gear_context
+        # A long baseline is read through its first segment: enough to judge the held member
+        # at a segment's resolution, in a segment's memory (docs/diagnostics.md, "Long records").
+        base_pieces = _read_segments(baseline, max_samples=segment, name=baseline_name,
+                                     **options)
+        reference = _first(base_pieces)
+        close = getattr(base_pieces, "close", None)
+        if close is not None:
+            close()                     # the rest of a long baseline is not read
+    # Loaded after the first pieces are read: a bad file is reported before the pipeline is
+    # imported.
+    from diagnostics.diagnosis import gear_context
+    from diagnostics.segmented import diagnose_segments
 
     tables = None if gear_tables is None else dict(gear_tables)
     context = gear_context(record, tables, where)
@@ -149,7 +166,9 @@ def diagnose_source(source: RecordSource, gear_tables: Mapping[str, Any] | None 
         reference_context = (gear_context(reference, base_tables, base_where)
                              if base_tables or reference.scenario else context)
     options = {} if settings is None else {"settings": settings}
-    return diagnose(record, context, reference, reference_context, **options)
+    stream = _prepend(record, pieces)
+    del record                          # held by the stream only, so dropped once diagnosed
+    return diagnose_segments(stream, context, reference, reference_context, **options)
 
 
 def simulate_to_bytes(scenario: Scenario | Mapping[str, Any], format: str, *,
@@ -290,10 +309,32 @@ def _simulate(scenario: Scenario, duration_s: float | None, mesh_forces: bool,
         raise (in_file(exc, name) if name and exc.supply != "duration" else exc) from None
 
 
-def _read_recording(source: RecordSource, *, name: str | None, **options: Any) -> Recording:
-    from diagnostics.recordings import read_recording
+def _segment_samples(settings: Any) -> int:
+    """Samples per piece read: the settings' segment length (the diagnosis's, by default)."""
+    if settings is not None:
+        return int(settings.max_segment_samples)
+    from diagnostics.settings import DEFAULT_SETTINGS
 
-    return read_recording(source, name=name, **options)
+    return DEFAULT_SETTINGS.max_segment_samples
+
+
+def _read_segments(source: RecordSource, *, max_samples: int, name: str | None,
+                   **options: Any) -> Iterator[Recording]:
+    from diagnostics.recordings.segments import read_segments
+
+    return read_segments(source, max_samples=max_samples, name=name, **options)
+
+
+def _first(pieces: Iterator[Recording]) -> Recording:
+    """The first piece of a record (every reader yields at least one, or raises)."""
+    return next(pieces)
+
+
+def _prepend(first: Recording, rest: Iterator[Recording]) -> Iterator[Recording]:
+    """The pieces again, the first one in front; it is not kept once handed on (memory)."""
+    yield first
+    del first
+    yield from rest
 
 
 def _recording_bytes(recording: Recording, fmt: str) -> bytes:
