@@ -9,8 +9,8 @@ max_segment_samples` samples, each with :func:`~diagnostics.diagnosis.diagnose`.
 segment's report is kept (and the first segment's :class:`~diagnostics.diagnosis.Diagnosis`,
 for the plots), so that peak memory is that of two segments whatever the record's length.
 
-Segments. Pieces longer than ``max_segment_samples`` are cut into views of that length (no
-copy); shorter ones are joined until a segment holds that many samples. A segment also holds at
+Segments. Each holds ``max_segment_samples`` samples: longer pieces are cut (views, no copy),
+shorter ones joined (a copy). A segment also holds at
 least the revolutions the resolution check needs (:func:`~diagnostics.diagnosis.
 check_record_length`, plus :data:`EDGE_REVOLUTIONS` lost to the whole revolutions at its ends), at
 the lowest speed of the record's first stretch: a segment length below that is raised to it. A
@@ -187,7 +187,8 @@ def _chain(first: Recording, second: Recording, rest: Iterator[Recording]
 
 
 def _parts(pieces: Iterator[Recording], size: int) -> Iterator[Recording]:
-    """The pieces, those longer than ``size`` samples cut into views of ``size`` samples."""
+    """The pieces, those longer than ``size`` samples cut into views of ``size`` samples (so
+    that a record handed whole is never joined to a copy of itself)."""
     for piece in pieces:
         if piece.n_samples <= size:
             yield piece
@@ -239,23 +240,34 @@ def _join(parts: list[Recording]) -> Recording:
 
 def _groups(parts: Iterator[Recording], target: int, min_samples: int,
             merged_tail: list[bool]) -> Iterator[Recording]:
-    """Segments of at least ``target`` samples; a last one short of ``min_samples`` joins the
-    one before it (``merged_tail[0]`` then set). One segment is held back until the next is
-    formed, so that a short tail can still join it."""
+    """Segments of ``target`` samples (views where a part is cut, a copy only where parts are
+    joined); the rest at the end is a segment of its own when it holds ``min_samples``, else it
+    joins the one before it (``merged_tail[0]`` then set). One segment is held back until the
+    next is formed, so that a short rest can still join it."""
     buffer: list[Recording] = []
     count = 0
     ready: Recording | None = None
     for part in parts:
-        buffer.append(part)
-        count += part.n_samples
-        del part
-        if count >= target:
+        while count + part.n_samples >= target:
+            need = target - count
+            if need < part.n_samples:   # a view of what fills the segment, the rest kept
+                buffer.append(_view(part, 0, need))
+                part = _view(part, need, part.n_samples)
+            else:
+                buffer.append(part)
+                part = None
             group = _join(buffer)
             buffer, count = [], 0
             if ready is not None:
                 yield ready
             ready = group
             del group
+            if part is None:
+                break
+        if part is not None:
+            buffer.append(part)
+            count += part.n_samples
+        del part
     if buffer:
         rest = _join(buffer)
         buffer = []

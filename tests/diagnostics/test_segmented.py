@@ -24,7 +24,7 @@ from bench.independent_generator import (
 )
 from diagnostics.diagnosis import diagnose, gear_context
 from diagnostics.recordings.recording import Recording
-from diagnostics.segmented import diagnose_segments, minimum_segment_samples
+from diagnostics.segmented import _groups, diagnose_segments, minimum_segment_samples
 from diagnostics.settings import DiagnosisSettings
 
 FS = 12_000.0
@@ -156,12 +156,17 @@ def test_a_dead_segment_after_the_first_is_left_out_with_a_warning() -> None:
 
 
 def test_pieces_longer_than_a_segment_are_cut_and_short_ones_joined() -> None:
-    """Pieces of 1.5 and 0.25 segments make segments of the setting's length whatever the
-    reader's piece size: 4 x 0.25 + 2 x 1.5 = 4 segments."""
+    """Pieces of 0.25 and 1.5 segments make segments of the setting's length whatever the
+    reader's piece size: 4 x 0.25 + 2 x 1.5 = 4 segments, the last two each exactly one."""
     sizes = [SEGMENT // 4] * 4 + [3 * SEGMENT // 2] * 2
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
     parts = [piece(None, int(s), n, seed=k) for k, (s, n) in enumerate(zip(starts, sizes,
                                                                                   strict=True))]
+    groups = list(_groups(iter(parts), SEGMENT, 26 * 1200, [False]))
+    assert [g.n_samples for g in groups] == [SEGMENT] * 4
+    assert [g.start_time_s for g in groups] == pytest.approx([k * SEGMENT / FS for k in range(4)])
+    joined = np.concatenate([g.acceleration_m_s2 for g in groups])
+    assert np.array_equal(joined, np.concatenate([p.acceleration_m_s2 for p in parts]))
     report = diagnose_segments(parts, CONTEXT, settings=SETTINGS).report
     assert "diagnosed in 4 segments" in report.warnings[0]
     assert report.record.duration_s == pytest.approx(sum(sizes) / FS)
