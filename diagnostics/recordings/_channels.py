@@ -15,13 +15,14 @@ from __future__ import annotations
 import io
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from diagnostics.errors import RecordingError
+from diagnostics.recordings._pieces import piece_bounds
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, buffer_of, is_bytes, is_path
 
@@ -165,18 +166,20 @@ def choose(candidates: Mapping[str, int], wanted: str | int | None, option: str,
 
 
 def finite_samples(values: np.ndarray, name: str, where: str, *, row_offset: int | None = None,
-                   what: str = "channel") -> np.ndarray:
+                   what: str = "channel", first: int = 0) -> np.ndarray:
     """``values`` as 1-D float64, refusing NaN and infinities by channel name and position.
 
-    ``row_offset`` (text files) turns a sample index into a line number in the message.
+    ``row_offset`` (text files) turns a sample index into a line number in the message;
+    ``first`` is the index of ``values[0]`` in the channel (a piece of it).
     """
     arr = np.asarray(values, dtype=np.float64).reshape(-1)
     finite = np.isfinite(arr)
     if not finite.all():
         i = int(np.argmin(finite))
-        at = f"line {i + row_offset}" if row_offset is not None else f"sample index {i}"
-        raise RecordingError(f"{what} {quoted(name)} has a non-finite value ({float(arr[i])!r}) at {at}; "
-                             "every sample must be a finite number", where)
+        at = f"line {first + i + row_offset}" if row_offset is not None \
+            else f"sample index {first + i}"
+        raise RecordingError(f"{what} {quoted(name)} has a non-finite value ({float(arr[i])!r}) "
+                             f"at {at}; every sample must be a finite number", where)
     return arr
 
 
@@ -195,15 +198,98 @@ def rate_from_time(time: np.ndarray, name: str, given: float | None, where: str)
         Non-uniform time, a rate that disagrees with ``given``, or time that looks like
         milliseconds with no rate given (``supply="sample_rate_hz"``).
     """
-    if time.size < 2:
-        raise RecordingError(f"time {quoted(name)} has {time.size} value(s); a record needs at "
-                             "least 2 samples", where)
     steps = np.diff(time)
-    mean_step = (time[-1] - time[0]) / (time.size - 1)
-    if not (mean_step > 0 and np.all(np.abs(steps - mean_step) <= 0.5 * mean_step)):
-        i = int(np.argmax(np.abs(steps - mean_step))) if mean_step > 0 else 0
+    return rate_from_steps(StepStats.of(time), name, given, where, steps)
+
+
+@dataclass
+class StepStats:
+    """What :func:`rate_from_time` needs of a time channel, gathered block by block: the
+    count, first and last values, and the smallest and largest step with where they are
+    first reached (a NaN step is the worst)."""
+
+    n: int = 0
+    first: float = math.nan
+    last: float = math.nan
+    first_step: float = math.nan
+    min_step: float = math.inf
+    min_at: int = -1
+    max_step: float = -math.inf
+    max_at: int = -1
+    nan_at: int = -1
+
+    @classmethod
+    def of(cls, values: np.ndarray) -> StepStats:
+        stats = cls()
+        stats.add(values)
+        return stats
+
+    def add(self, values: np.ndarray) -> None:
+        """Take the next values of the channel."""
+        if values.size == 0:
+            return
+        before = self.n
+        joined = values if before == 0 else np.concatenate([[self.last], values])
+        offset = 0 if before == 0 else before - 1  # index of joined's first step
+        if before == 0:
+            self.first = float(values[0])
+        self.n += values.size
+        self.last = float(values[-1])
+        steps = np.diff(joined)
+        if steps.size == 0:
+            return
+        if offset == 0:
+            self.first_step = float(steps[0])
+        nan = np.isnan(steps)
+        if nan.any() and self.nan_at < 0:
+            self.nan_at = offset + int(np.argmax(nan))
+        if nan.all():
+            return
+        i = int(np.nanargmin(steps))
+        if steps[i] < self.min_step:
+            self.min_step, self.min_at = float(steps[i]), offset + i
+        i = int(np.nanargmax(steps))
+        if steps[i] > self.max_step:
+            self.max_step, self.max_at = float(steps[i]), offset + i
+
+    @property
+    def mean_step(self) -> float:
+        return (self.last - self.first) / (self.n - 1)
+
+    def uniform(self, within: float) -> bool:
+        """Whether every step is within ``within`` of the mean step, and that is > 0."""
+        mean = self.mean_step
+        return bool(mean > 0 and self.nan_at < 0 and self.max_step - mean <= within * mean
+                    and mean - self.min_step <= within * mean)
+
+    def worst(self) -> tuple[int, float]:
+        """(index, value) of the step farthest from the mean (the first such; ``np.argmax``
+        of the deviations), or of the first step when the mean is not positive."""
+        mean = self.mean_step
+        if not mean > 0:
+            return 0, self.first_step
+        if self.nan_at >= 0:
+            return self.nan_at, math.nan
+        up, down = self.max_step - mean, mean - self.min_step
+        if up > down or (up == down and self.max_at < self.min_at):
+            return self.max_at, self.max_step
+        return self.min_at, self.min_step
+
+
+def rate_from_steps(stats: StepStats, name: str, given: float | None, where: str,
+                    steps: np.ndarray | None = None) -> float:
+    """:func:`rate_from_time` of a time channel known by its :class:`StepStats`."""
+    if stats.n < 2:
+        raise RecordingError(f"time {quoted(name)} has {stats.n} value(s); a record needs at "
+                             "least 2 samples", where)
+    mean_step = stats.mean_step
+    if not stats.uniform(0.5):
+        i, step = stats.worst()
+        if steps is not None and mean_step > 0:  # the array is there: numpy's own argmax
+            i = int(np.argmax(np.abs(steps - mean_step)))
+            step = float(steps[i])
         raise RecordingError(f"time {quoted(name)} does not increase in uniform steps (step "
-                             f"{steps[i]!r} after sample index {i}, mean step {mean_step!r}); "
+                             f"{step!r} after sample index {i}, mean step {mean_step!r}); "
                              "a record needs one uniform sample clock", where)
     in_ms = re.search(r"(^|[^a-z])ms([^a-z]|$)", name.lower()) is not None
     rate = (1000.0 if in_ms else 1.0) / mean_step
@@ -221,6 +307,52 @@ def rate_from_time(time: np.ndarray, name: str, given: float | None, where: str)
                              f"Hz in milliseconds; give sample_rate_hz (e.g. {1000 * rate:.6g})",
                              where, supply="sample_rate_hz")
     return rate
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The channels of a file chosen for a record, and its checked rate and unit factor."""
+
+    accel: str
+    tach: str | None
+    rate: float
+    factor: float
+    n_samples: int
+
+
+def choose_channels(where: str, rate: float | None, sizes: Mapping[str, int],
+                    options: ReadOptions, *, what: str) -> Choice:
+    """The acceleration and tachometer among the candidates, the rate and the unit factor,
+    checked before any sample is read (:func:`build`'s checks but finiteness).
+
+    Raises
+    ------
+    RecordingError
+        As :func:`build`: no or several candidates, an unknown choice, unknown units, no rate,
+        the same channel chosen twice, channels of different lengths, fewer than 2 samples.
+    """
+    accel = choose(sizes, options.channel, "channel", what, where)
+    tach = choose(sizes, options.tachometer_channel, "tachometer_channel", what, where)
+    factor = unit_factor(options.units, where)
+    if rate is None:
+        if options.sample_rate_hz is None:
+            raise RecordingError(f"the file does not say its sample rate; give sample_rate_hz "
+                                 f"for {what} {quoted(accel)}", where,
+                                 supply="sample_rate_hz")
+        rate = check_rate(options.sample_rate_hz, where)
+    assert accel is not None
+    if tach is not None:
+        if tach == accel:
+            raise RecordingError(f"{what} {quoted(accel)} is chosen as both the acceleration "
+                                 "and the tachometer", where, supply="tachometer_channel")
+        if sizes[tach] != sizes[accel]:
+            raise RecordingError(f"tachometer {what} {quoted(tach)} has {sizes[tach]} samples "
+                                 f"but {quoted(accel)} has {sizes[accel]}; they must share "
+                                 "one sample clock", where, supply="tachometer_channel")
+    if sizes[accel] < 2:
+        raise RecordingError(f"{what} {quoted(accel)} has {sizes[accel]} sample(s); a record "
+                             "needs at least 2 samples", where)
+    return Choice(accel, tach, rate, factor, sizes[accel])
 
 
 def build(where: str, fmt: str, rate: float | None, channels: Mapping[str, np.ndarray],
@@ -245,36 +377,53 @@ def build(where: str, fmt: str, rate: float | None, channels: Mapping[str, np.nd
         :attr:`Recording.source` (None for a path: ``where``).
     """
     sizes = {name: int(np.size(values)) for name, values in channels.items()}
-    accel_name = choose(sizes, options.channel, "channel", what, where)
-    tach_name = choose(sizes, options.tachometer_channel, "tachometer_channel", what, where)
-    factor = unit_factor(options.units, where)
-    if rate is None:
-        if options.sample_rate_hz is None:
-            raise RecordingError(f"the file does not say its sample rate; give sample_rate_hz "
-                                 f"for {what} {quoted(accel_name)}", where,
-                                 supply="sample_rate_hz")
-        rate = check_rate(options.sample_rate_hz, where)
-    assert accel_name is not None
-    accel = finite_samples(channels[accel_name], accel_name, where, row_offset=row_offset,
-                           what=what) * factor
+    choice = choose_channels(where, rate, sizes, options, what=what)
+    return piece_of_choice(where, fmt, choice, channels[choice.accel],
+                  None if choice.tach is None else channels[choice.tach], 0, what=what,
+                  label=label, row_offset=row_offset, start_time_s=start_time_s)
+
+
+def build_pieces(where: str, fmt: str, rate: float | None, sizes: Mapping[str, int],
+                 load: Callable[[str, int, int], np.ndarray], options: ReadOptions,
+                 max_samples: int, *, what: str, label: str | None = None,
+                 start_time_s: float = 0.0) -> Iterator[Recording]:
+    """The record of the chosen channels as consecutive pieces, each loaded when reached.
+
+    Parameters
+    ----------
+    sizes : mapping of str to int
+        Every candidate channel's length, in the file's order.
+    load : callable
+        ``load(name, first, stop)``: samples ``first:stop`` of a channel (any numeric dtype;
+        integer PCM already scaled).
+    max_samples : int
+        Samples per piece (:func:`~diagnostics.recordings._pieces.piece_bounds`).
+    where, fmt, rate, options, what, label, start_time_s
+        As for :func:`build`, whose checks and messages these are (finiteness piece by
+        piece, the sample index counted from the start of the record).
+    """
+    choice = choose_channels(where, rate, sizes, options, what=what)
+    for first, stop in piece_bounds(choice.n_samples, max_samples):
+        tach = None if choice.tach is None else load(choice.tach, first, stop)
+        yield piece_of_choice(where, fmt, choice, load(choice.accel, first, stop), tach, first,
+                     what=what, label=label, row_offset=None, start_time_s=start_time_s)
+
+
+def piece_of_choice(where: str, fmt: str, choice: Choice, accel_values: np.ndarray,
+           tach_values: np.ndarray | None, first: int, *, what: str, label: str | None,
+           row_offset: int | None, start_time_s: float) -> Recording:
+    """The record (or the piece from sample ``first``) of the chosen channels' samples."""
+    accel = finite_samples(accel_values, choice.accel, where, row_offset=row_offset,
+                           what=what, first=first) * choice.factor
     tach = None
-    if tach_name is not None:
-        if tach_name == accel_name:
-            raise RecordingError(f"{what} {quoted(accel_name)} is chosen as both the acceleration "
-                                 "and the tachometer", where, supply="tachometer_channel")
-        tach = finite_samples(channels[tach_name], tach_name, where, row_offset=row_offset,
-                              what=what)
-        if tach.size != accel.size:
-            raise RecordingError(f"tachometer {what} {quoted(tach_name)} has {tach.size} samples "
-                                 f"but {quoted(accel_name)} has {accel.size}; they must share "
-                                 "one sample clock", where, supply="tachometer_channel")
-    if accel.size < 2:
-        raise RecordingError(f"{what} {quoted(accel_name)} has {accel.size} sample(s); a record "
-                             "needs at least 2 samples", where)
-    accel.flags.writeable = False
-    if tach is not None:
+    if tach_values is not None:
+        assert choice.tach is not None
+        tach = finite_samples(tach_values, choice.tach, where, row_offset=row_offset,
+                              what=what, first=first)
         tach.flags.writeable = False
-    return Recording(rate, start_time_s, accel, tach, {}, None, None,
+    accel.flags.writeable = False
+    start = start_time_s if first == 0 else start_time_s + first / choice.rate
+    return Recording(choice.rate, start, accel, tach, {}, None, None,
                      where if label is None else label, fmt)
 
 
