@@ -23,8 +23,9 @@ thread:
   file written beside the recording;
 * read + diagnose: ``service.usecases.diagnose_source(path)``, what ``sidebands diagnose`` runs;
 
-with the wall time, the child's peak resident set, the attributed member and the
-number of pieces. Files go to ``$TMPDIR`` (a 30-minute CSV is about 2.8 GB) and are deleted after
+with the wall time, the child's CPU time (user + system: on a shared machine the wall time
+carries the other jobs' load, the CPU time much less), its peak resident set and the
+attributed member. Files go to ``$TMPDIR`` (a 30-minute CSV is about 2.8 GB) and are deleted after
 each length. Run: ``PYTHONPATH=. python bench/long_records.py [--quick] [--json FILE]``.
 """
 
@@ -167,9 +168,13 @@ def write_record(path: Path, minutes: float, seed: int = SEED,
 # the child processes
 # ------------------------------------------------------------------------------------------------
 _HWM = """
+import resource
 def hwm_mb():
     with open("/proc/self/status") as fh:
         return next(float(l.split()[1]) / 1024 for l in fh if l.startswith("VmHWM:"))
+def cpu_s():
+    use = resource.getrusage(resource.RUSAGE_SELF)
+    return use.ru_utime + use.ru_stime
 """
 
 _BASELINE = _HWM + """
@@ -178,7 +183,7 @@ import numpy as np
 t0 = time.perf_counter()
 x = np.fromfile(sys.argv[1])
 wall = time.perf_counter() - t0
-print(json.dumps({"wall_s": wall, "samples": x.size // 2, "peak_mb": hwm_mb()}))
+print(json.dumps({"wall_s": wall, "cpu_s": cpu_s(), "samples": x.size // 2, "peak_mb": hwm_mb()}))
 """
 
 _DIAGNOSE = _HWM + """
@@ -189,8 +194,8 @@ result = diagnose_source(sys.argv[1])
 wall = time.perf_counter() - t0
 r = result.report
 top = [r.attributions[0].source, r.attributions[0].planet] if r.attributions else None
-print(json.dumps({"wall_s": wall, "peak_mb": hwm_mb(), "top": top, "duration_s": r.record.duration_s,
-                  "revolutions": r.record.revolutions,
+print(json.dumps({"wall_s": wall, "cpu_s": cpu_s(), "peak_mb": hwm_mb(), "top": top,
+                  "duration_s": r.record.duration_s, "revolutions": r.record.revolutions,
                   "warnings": list(r.warnings), "ambiguities": list(r.ambiguities)}))
 """
 
@@ -227,8 +232,8 @@ def table(rows: list[dict]) -> str:
     first = {}
     for r in rows:
         first.setdefault(r["format"], r)
-    lines = ["| format | minutes | samples | file | np.fromfile: time / peak | read + diagnose: "
-             "time / peak | time per minute | peak vs shortest | top attribution |",
+    lines = ["| format | minutes | samples | file | np.fromfile: wall / peak | read + diagnose: "
+             "wall / CPU / peak | CPU per minute | peak vs shortest | top attribution |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         d, b, f = r["diagnose"], r["baseline"], first[r["format"]]
@@ -237,7 +242,8 @@ def table(rows: list[dict]) -> str:
         lines.append(
             f"| {r['format'].upper()} | {r['minutes']:g} | {r['samples'] / 1e6:.1f} M | "
             f"{r['file_mb']:.0f} MB | {b['wall_s']:.2f} s / {b['peak_mb']:.0f} MB | "
-            f"{d['wall_s']:.1f} s / {d['peak_mb']:.0f} MB | {d['wall_s'] / r['minutes']:.2f} s | "
+            f"{d['wall_s']:.1f} s / {d['cpu_s']:.1f} s / {d['peak_mb']:.0f} MB | "
+            f"{d['cpu_s'] / r['minutes']:.2f} s | "
             f"{d['peak_mb'] / f['diagnose']['peak_mb']:.2f}x | {top} |")
     return "\n".join(lines)
 
