@@ -25,8 +25,9 @@ thread:
 
 with the wall time, the child's CPU time (user + system: on a shared machine the wall time
 carries the other jobs' load, the CPU time much less), its peak resident set and the
-attributed member. Files go to ``$TMPDIR`` (a 30-minute CSV is about 2.8 GB) and are deleted after
-each length. Run: ``.venv/bin/python bench/long_records.py [--quick] [--json FILE]`` (about 25 minutes on 2 cores).
+attributed member. Files go to ``$TMPDIR`` (a 30-minute CSV is about 2.9 GB) and are deleted
+after each length. Run: ``.venv/bin/python bench/long_records.py [--quick] [--json FILE]``
+(about 25 minutes on 2 cores).
 """
 
 from __future__ import annotations
