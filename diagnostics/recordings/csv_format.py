@@ -35,11 +35,18 @@ written to one carries the samples only, and one read from one has no scenario.
 Speed
 -----
 Rows are formatted and parsed by numba kernels over blocks of bytes (no Python loop per row or
-cell; :mod:`diagnostics.recordings._decimal_text`). The reader memory-maps a path, or parses
-the bytes it is given in place, straight into the output arrays, so besides the (evictable)
-page cache it holds the data once. Cells the kernel does not take exactly (more than 18 digits,
-``+1``, ``.5``, blanks around a number, ``nan``) go to Python's ``float`` one by one: exact,
-only slower.
+cell; :mod:`diagnostics.recordings._decimal_text`). Cells the kernel does not take exactly
+(more than 18 digits, ``+1``, ``.5``, blanks around a number, ``nan``) go to Python's ``float``
+one by one: exact, only slower.
+
+Memory
+------
+The reader takes the content in blocks of :data:`READ_BLOCK_BYTES` (a path from the file, bytes
+in place): a survey counts the rows, refuses a line longer than a block and reads the first and
+last times, so the sample rate (and a path's side file) is known before any row is parsed; the
+rows are then parsed block by block into the output arrays, the time column checked per block
+against the previous block's last row and dropped. :func:`read_csv` holds the samples and a few
+blocks; :func:`iter_csv_segments` one piece and a few blocks, whatever the file's length.
 """
 
 from __future__ import annotations
@@ -117,9 +124,11 @@ def _check_header(names: list[str], where: str) -> None:
                                  f"expected columns: {_expected_columns()}", where)
     for required in ("time_s", "acceleration_m_s2"):
         if required not in seen:
-            raise RecordingError(f"the header has no {required!r} column (it has "
-                                 f"{', '.join(map(quoted, names))}); expected columns: {_expected_columns()}",
-                                 where)
+            # Every name is a contract column here (unknown ones were refused): short ones.
+            listed = ", ".join(names[:12]) + (f" and {len(names) - 12} more"
+                                              if len(names) > 12 else "")
+            raise RecordingError(f"the header has no {required!r} column (it has {listed}); "
+                                 f"expected columns: {_expected_columns()}", where)
 
 
 def _mesh_key(name: str) -> str:
@@ -280,8 +289,9 @@ def read_csv(source: Source, *, name: str | None = None) -> Recording:
         channels = reader.empty_channels(reader.n_rows)
         rows = 0
         for first, block in reader.blocks():
-            channels[:, first:first + block.shape[1]] = block[reader.value_columns]
             rows = first + block.shape[1]
+            for i, column in enumerate(reader.value_columns):
+                channels[i, first:rows] = block[column]
         reader.finish(rows)
         return reader.recording(channels[:, :rows], 0)
 
@@ -315,6 +325,12 @@ def iter_csv_segments(source: Source, max_samples: int, *,
     with csv_reader(source, name) as reader:
         pieces = PieceCutter(check_piece_size(max_samples, reader.where), reader.recording)
         rows = 0
+        if reader.step is None:
+            # The first or last time is not a number: no rate to give the pieces, and the file
+            # is refused. Parse it through (bounded) to raise the error where it is.
+            for first, block in reader.blocks():
+                rows = first + block.shape[1]
+            reader.finish(rows)
         for first, block in reader.blocks():
             yield from pieces.add(block[reader.value_columns])
             rows = first + block.shape[1]
@@ -761,14 +777,21 @@ def _read_side_file(path: str | os.PathLike[str], names: list[str], n_samples: i
     return side
 
 
+def _cut(value: object) -> str:
+    """``str(value)`` cut to 2 x :data:`QUOTE_CHARS` characters (a side file may hold anything)."""
+    text = str(value)
+    return text if len(text) <= 2 * QUOTE_CHARS else text[:2 * QUOTE_CHARS] + "..."
+
+
 def _stale_reason(side: dict[str, Any], names: list[str], n_samples: int,
                   rate: float) -> str | None:
     if "columns" in side and side["columns"] != names:
-        return f"it lists columns {side['columns']} but the CSV has {names}"
+        return (f"it lists columns {_cut(side['columns'])} but the CSV has "
+                f"{_cut(names)}")
     if "n_samples" in side and side["n_samples"] != n_samples:
-        return f"it says {side['n_samples']} samples but the CSV has {n_samples} rows"
+        return f"it says {_cut(side['n_samples'])} samples but the CSV has {n_samples} rows"
     side_rate = side.get("sample_rate_hz")
     if side_rate is not None:
         if not isinstance(side_rate, int | float) or not abs(side_rate - rate) <= 1e-6 * rate:
-            return f"it says {side_rate!r} Hz but the time column gives {rate:.9g} Hz"
+            return f"it says {_cut(repr(side_rate))} Hz but the time column gives {rate:.9g} Hz"
     return None

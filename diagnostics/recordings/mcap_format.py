@@ -783,7 +783,11 @@ def _read_json(reader: Any, channels: dict[int, Channel], accel_topic: str,
     per_topic = {t: sum(n for cid, n in counts.items() if cid in channels
                         and channels[cid].topic == t) for t in topics}
     sinks = {t: _Sink(t, where, per_topic[t]) for t in topics}
-    messages = _guarded(reader.iter_messages(topics=topics, log_time_order=False), where)
+    # In log-time order the mcap library opens a chunk when its first message is due; in
+    # insert order it decompresses every chunk and queues all their messages before yielding
+    # the first (mcap 1.x InsertOrderQueue): the whole decompressed file, 370 MB more at 30 M
+    # samples of two channels.
+    messages = _guarded(reader.iter_messages(topics=topics, log_time_order=True), where)
     _parse_behind(((sinks[channel.topic], message.data, message.log_time)
                    for _, channel, message in messages))
     accel, rate, start_ns = sinks[accel_topic].finish()
@@ -831,7 +835,8 @@ def _read_imu(fh: BinaryIO, channel: Channel, axis: str, scenario: dict[str, Any
     """One ``linear_acceleration`` component of a ROS 2 Imu channel (:mod:`.ros2_imu`)."""
     reader = _call(lambda: make_reader(fh, decoder_factories=[decoder_factory()]), where)
     messages = _guarded(reader.iter_decoded_messages(topics=[channel.topic]), where)
-    return imu_recording((decoded for _, _, _, decoded in messages), channel.topic, axis,
+    topic = channel.topic if len(channel.topic) <= QUOTE_CHARS else quoted(channel.topic)
+    return imu_recording((decoded for _, _, _, decoded in messages), topic, axis,
                          scenario, ground_truth, where)
 
 
@@ -1071,3 +1076,36 @@ class _TopicBatches:
                 need = 0
         self.available -= n
         return out[0] if len(out) == 1 else np.concatenate(out)
+
+
+def mcap_length(source: Source, *, name: str | None = None, topic: str | None = None,
+                axis: str | None = None) -> tuple[int, float | None, bool]:
+    """(samples, rate or None, exact) of the acceleration channel, from the summary's message
+    count and the first message: JSON channels count messages x the first batch's samples
+    (not exact when batches differ), a ROS 2 Imu channel its messages (exact, no rate). A file
+    without a summary or statistics is read whole."""
+    where = describe(source, name)
+    try:
+        with _opened(source, where) as fh:
+            _check_magic(fh, where)
+            reader = _call(lambda: make_reader(fh), where)
+            summary = _call(reader.get_summary, where)
+            if summary is None or summary.statistics is None or not summary.chunk_indexes:
+                fh.seek(0)
+                record = _read_open(fh, topic, axis, where)
+                return record.n_samples, record.sample_rate_hz, True
+            channels, schemas = dict(summary.channels), dict(summary.schemas)
+            chosen = _choose_channel(channels, schemas, topic, where)
+            count = sum(n for cid, n in summary.statistics.channel_message_counts.items()
+                        if cid in channels and channels[cid].topic == chosen.topic)
+            if chosen.message_encoding == "cdr":
+                return count, None, True
+            if count == 0:
+                raise RecordingError(f"topic {chosen.topic} has no messages", where)
+            messages = _guarded(reader.iter_messages(topics=[chosen.topic]), where)
+            _, _, message = next(iter(messages))
+            stream = _TopicBatches(chosen.topic, where)
+            stream.add(message.data, message.log_time)
+            return count * stream.counts[0], stream.rates[0], count == 1
+    except OSError as exc:
+        raise io_error(exc, where, "read") from None

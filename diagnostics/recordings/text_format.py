@@ -14,7 +14,9 @@ is named in the error), else from ``sample_rate_hz``. Every other column is a ca
 
 from __future__ import annotations
 
+import os
 import re
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -88,10 +90,17 @@ def read_text(source: Source, *, name: str | None = None,
     options = options or ReadOptions()
     where = describe(source, name)
     label = None if is_path(source) else where
+    source = _rereadable(source, where)
     layout = _survey(source, where)
     values = np.empty((layout.n_rows, len(layout.names)), dtype=np.float64)
+    filled = 0
     for first, block in _rows(source, layout, where):
         values[first:first + block.shape[0]] = block
+        filled = first + block.shape[0]
+    if filled != layout.n_rows:
+        raise RecordingError(f"the file changed while it was read ({layout.n_rows} rows "
+                             f"counted, {filled} read); read it again once it is complete",
+                             where)
     time_col, rate, start_s = layout.clock(options, where)
     channels = {n: values[:, i] for i, n in enumerate(layout.names) if i != time_col}
     return build(where, "text", rate, channels, options, what="column", label=label,
@@ -106,6 +115,7 @@ def iter_text_segments(source: Source, max_samples: int, *, name: str | None = N
     options = options or ReadOptions()
     where = describe(source, name)
     label = None if is_path(source) else where
+    source = _rereadable(source, where)
     layout = _survey(source, where)
     time_col, rate, start_s = layout.clock(options, where)
     names = [n for i, n in enumerate(layout.names) if i != time_col]
@@ -158,6 +168,48 @@ class _Layout:
         start_s = self.steps.first * (self.n_rows - 1) / (
             (self.steps.last - self.steps.first) * rate)
         return time_col, rate, start_s
+
+
+def text_length(source: Source, *, name: str | None = None,
+                options: ReadOptions | None = None) -> tuple[int, float | None, bool]:
+    """(rows, rate or None, exact) of a text file from its first :data:`_HEAD_BYTES`: the
+    rows they hold, scaled by the file's size (exact when that is the whole file); the rate
+    given, else the one the time column of those rows shows, else None."""
+    options = options or ReadOptions()
+    where = describe(source, name)
+    if is_path(source):
+        try:
+            with open(source, "rb") as fh:  # type: ignore[arg-type]
+                head = fh.read(_HEAD_BYTES)
+                size = os.fstat(fh.fileno()).st_size
+        except OSError as exc:
+            from diagnostics.recordings.sources import io_error
+
+            raise io_error(exc, where, "read") from None
+    else:
+        data = buffer_of(source, where)  # type: ignore[arg-type]
+        head, size = bytes(data[:_HEAD_BYTES]), len(data)
+    exact = size <= len(head)
+    if not exact:
+        cut = head.rfind(b"\n") + 1 or head.rfind(b"\r", 0, len(head) - 1) + 1
+        head = head[:cut] if cut else head
+    layout = _survey(head, where)
+    n_rows = layout.n_rows if exact else round(layout.n_rows * size / max(len(head), 1))
+    try:
+        _, rate, _ = layout.clock(options, where)
+    except RecordingError:
+        rate = None  # the first rows do not settle it; the whole read will say why
+    return n_rows, rate, exact
+
+
+#: Bytes :func:`text_length` reads.
+_HEAD_BYTES = 1 << 16
+
+
+def _rereadable(source: Source, where: str) -> Source:
+    """A source that can be read twice (the survey, then the parse): a path as it is, and the
+    content of bytes or a file object (read once, from its current position)."""
+    return source if is_path(source) else bytes(buffer_of(source, where))  # type: ignore[arg-type]
 
 
 def _survey(source: Source, where: str) -> _Layout:
@@ -226,6 +278,9 @@ def _parse_lines(lines: list[str], start: int, line_no: int, layout: _Layout,
     ``line_no``), checked: as many cells as the header, every cell a number."""
     names, delimiter = layout.names, layout.delimiter
     kept = [i for i in range(start, len(lines)) if lines[i].strip()]
+    fast = _loadtxt([lines[i] for i in kept], delimiter, len(names))
+    if fast is not None:
+        return fast
     values = np.empty((len(kept), len(names)), dtype=np.float64)
     for r, i in enumerate(kept):
         row = _split(lines[i], delimiter)
@@ -240,6 +295,24 @@ def _parse_lines(lines: list[str], start: int, line_no: int, layout: _Layout,
                                      f"{quoted(cell.strip())} is not a number", where)
             values[r, c] = value
     return values
+
+
+def _loadtxt(rows: list[str], delimiter: str | None, ncols: int) -> np.ndarray | None:
+    """The rows parsed by numpy's C reader (:func:`numpy.loadtxt`, 10 times Python's loop),
+    or None when it refuses them or disagrees on their shape: the caller's cell-by-cell loop
+    then finds the fault and names it (or takes what ``float`` takes and numpy does not)."""
+    if not rows:
+        return np.empty((0, ncols))
+    if delimiter == ";":
+        rows = [row.replace(",", ".") for row in rows]  # a decimal comma, as _number reads it
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            values = np.loadtxt(rows, delimiter=delimiter, comments=None, ndmin=2,
+                                dtype=np.float64)
+    except (ValueError, Warning):
+        return None
+    return values if values.shape == (len(rows), ncols) else None
 
 
 def _line_blocks(source: Source, where: str) -> Iterator[tuple[int, list[str]]]:

@@ -12,6 +12,7 @@ import math
 import os
 import subprocess
 import sys
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,14 @@ import pytest
 from mcap.writer import Writer
 
 from diagnostics.errors import RecordingError
-from diagnostics.recordings import Recording, csv_format, read_recording, read_segments, write_recording
+from diagnostics.recordings import (
+    Recording,
+    csv_format,
+    read_recording,
+    read_segments,
+    recording_length,
+    write_recording,
+)
 from diagnostics.recordings._pieces import piece_bounds
 
 SCENARIO = {"gearset": {"sun_teeth": 28, "planet_teeth": 26, "ring_teeth": 80, "n_planets": 4}}
@@ -222,6 +230,7 @@ REFUSAL_PEAK_BYTES = 500 * 2**20
 
 _CHILD = """
 import sys
+import tracemalloc
 from diagnostics.errors import RecordingError
 from diagnostics.recordings import read_recording, read_segments
 path, how = sys.argv[1], sys.argv[2]
@@ -397,6 +406,31 @@ def test_pieces_of_an_acquisition_file_are_the_whole_read(tmp_path: Path, kind: 
     assert_pieces_are_the_record(pieces, whole, 1000)
 
 
+@pytest.mark.parametrize("how", ["bytes", "file object"])
+@pytest.mark.parametrize("kind", list(_WRITERS))
+def test_content_and_file_objects_read_as_the_path_does(tmp_path: Path, kind: str,
+                                                        how: str) -> None:
+    """An upload reaches the readers as an open file or as bytes, never as a path: the samples
+    must be the path's, whole and in pieces (a reader that reads its source twice, as the text
+    survey does, must not find the file object spent the second time)."""
+    write, suffix = _WRITERS[kind]
+    options = write(tmp_path / "rec")
+    path = (tmp_path / "rec").with_suffix(suffix)
+    whole = read_recording(path, **options)
+    fmt = "text" if suffix == ".txt" else suffix[1:]
+
+    def source():
+        return path.read_bytes() if how == "bytes" else open(path, "rb")  # noqa: SIM115
+
+    as_given = read_recording(source(), format=fmt, name="upload", **options)
+    np.testing.assert_array_equal(as_given.acceleration_m_s2, whole.acceleration_m_s2)
+    np.testing.assert_array_equal(as_given.tachometer_v, whole.tachometer_v)
+    assert as_given.sample_rate_hz == whole.sample_rate_hz
+    pieces = list(read_segments(source(), max_samples=1000, format=fmt, name="upload",
+                                **options))
+    assert_pieces_are_the_record(pieces, as_given, 1000)
+
+
 @pytest.mark.parametrize("kind", ["wav-float", "mat-v7.3", "tdms"])
 def test_a_nan_in_a_later_piece_is_named_by_its_index_in_the_record(tmp_path: Path,
                                                                       kind: str) -> None:
@@ -458,3 +492,87 @@ def _put_nan(kind: str, path: Path, index: int) -> None:
         with TdmsWriter(path) as writer:
             writer.write_segment([ChannelObject("Vibration", "ai0", accel, properties=props),
                                   ChannelObject("Vibration", "tach", tach, properties=props)])
+
+
+# --- The length before the read ------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["csv", "mcap", *_WRITERS])
+def test_recording_length_tells_the_whole_reads_length(tmp_path: Path, kind: str) -> None:
+    """From metadata or a count: the number of samples and the rate the whole read gives
+    (exact where the format stores them; an MCAP file's from its message count and first
+    batch, a text file's from its first 64 KiB)."""
+    if kind in ("csv", "mcap"):
+        path, options = tmp_path / f"rec.{kind}", {}
+        write_recording(_record(), path)
+    else:
+        write, suffix = _WRITERS[kind]
+        options = write(tmp_path / "rec")
+        path = (tmp_path / "rec").with_suffix(suffix)
+    whole = read_recording(path, **options)
+    length = recording_length(path, **options)
+    if length.exact:
+        assert length.n_samples == whole.n_samples
+    else:
+        assert length.n_samples == pytest.approx(whole.n_samples, rel=0.05)
+    assert length.exact == (kind not in ("mcap", "text"))
+    assert length.sample_rate_hz == pytest.approx(whole.sample_rate_hz, rel=1e-9)
+    assert length.duration_s == pytest.approx(whole.duration_s, rel=0.05)
+
+
+def test_recording_length_of_a_long_text_file_is_an_estimate(tmp_path: Path) -> None:
+    """A text file longer than 64 KiB is measured by its first lines, scaled by its size:
+    within 10 % for rows of about the same length (here 5 to 6 characters of time)."""
+    t = np.arange(40_000) / 1000.0
+    path = tmp_path / "long.txt"
+    path.write_text("time\tvib\n" + "".join(f"{x:.3f}\t{np.sin(x):.6f}\n" for x in t))
+    length = recording_length(path)
+    assert not length.exact
+    assert length.n_samples == pytest.approx(40_000, rel=0.1)
+    assert length.sample_rate_hz == pytest.approx(1000.0)
+
+
+# --- Memory --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("extension", "n", "bound"), [("csv", 10**6, 4e6),
+                                                        ("mcap", 2 * 10**6, 16e6)])
+def test_pieces_are_read_in_memory_bounded_by_the_piece(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, extension: str, n: int,
+        bound: float) -> None:
+    """Millions of samples of two channels (16 bytes a sample) in pieces of 2**14 samples:
+    the allocations at their peak stay under the bound (pieces and 64 KiB CSV blocks; for MCAP
+    the 4 MiB chunk being decompressed and its messages), while the whole read needs all the
+    samples (16 and 32 MB)."""
+    path = tmp_path / f"long.{extension}"
+    write_recording(_record(n), path)
+    monkeypatch.setattr(csv_format, "READ_BLOCK_BYTES", 1 << 16)
+    list(read_segments(path, max_samples=1 << 14))  # numba's first calls and imports, untraced
+    tracemalloc.start()
+    try:
+        read = sum(piece.n_samples for piece in read_segments(path, max_samples=1 << 14))
+        segmented_peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.reset_peak()
+        read_recording(path)
+        whole_peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert read == n
+    assert whole_peak > 16 * n
+    assert segmented_peak < bound, segmented_peak
+
+
+@pytest.mark.parametrize("last", ["abc,1\n", "nan,1\n", ",1\n"])
+def test_a_bad_last_time_is_refused_before_any_piece(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, last: str) -> None:
+    """The pieces' rate comes from the first and last times; when the last time is not a
+    number there is none, and the file is refused with the whole read's message before any
+    piece, though blocks full of good rows come first."""
+    path = tmp_path / "bad_end.csv"
+    rows = "".join(f"{i / 1000:.3f},{i}\n" for i in range(2000))
+    path.write_text("time_s,acceleration_m_s2\n" + rows + last)
+    monkeypatch.setattr(csv_format, "READ_BLOCK_BYTES", 4096)
+    with pytest.raises(RecordingError, match=r"row 2001 \(line 2002\), column 1") as whole:
+        read_recording(path)
+    pieces: list[Recording] = []
+    with pytest.raises(RecordingError) as segmented:
+        pieces.extend(read_segments(path, max_samples=100))
+    assert str(segmented.value) == str(whole.value) and not pieces
