@@ -193,7 +193,7 @@ class DiagnosisSettings(BaseModel):
     # --- long records (diagnostics.segmented) ------------------------------------------------
     #: A record longer than this many samples is diagnosed in segments of about this length, and
     #: their reports combined (docs/diagnostics.md, "Long records"): 2**23 samples (164 s at
-    #: 51.2 kHz) keep the peak memory of read + diagnose under 1 GB whatever the record's length
+    #: 51.2 kHz) keep the peak memory of read + diagnose at about 1 GB whatever the length
     #: (bench/long_records.py), and hold hundreds of carrier revolutions, many times what the
     #: resolution check asks of the benchmark's gear sets. At least 2**16 (1.3 s at 51.2 kHz).
     max_segment_samples: Annotated[int, Field(ge=2**16)] = 2**23
