@@ -86,3 +86,20 @@ def test_a_record_of_one_segment_gives_the_report_of_a_whole_read(tmp_path: Path
         whole = read_recording(path)
         expected = diagnose(whole, gear_context(whole)).report.model_dump_json(indent=2)
         assert diagnose_source(path).report.model_dump_json(indent=2) == expected
+
+
+def test_the_segment_setting_reaches_the_reader_and_is_raised_to_the_resolution(
+        tmp_path: Path) -> None:
+    """20 s at 2.857 rev/s with max_segment_samples = 2**16 (1.3 s, 3.7 revolutions): the
+    80/30/140 families need 24 revolutions plus two, 8.4 s, so the segments are raised to that
+    length: two of them, the 3.6 s left over joined to the second."""
+    from diagnostics.settings import DiagnosisSettings
+    from service.usecases import diagnose_source
+
+    accel, tacho = synthesise(int(20 * SAMPLE_RATE_HZ))
+    path = tmp_path / "twenty-seconds.csv"
+    write_recording(Recording(SAMPLE_RATE_HZ, 0.0, accel, tacho, {}, gear_tables()), path)
+    report = diagnose_source(path, settings=DiagnosisSettings(max_segment_samples=2**16)).report
+    assert report.warnings[0].startswith("diagnosed in 2 segments of about 9.1 s")
+    assert "joined to the last segment" in report.warnings[0]
+    assert report.record.duration_s == pytest.approx(20.0)
