@@ -96,7 +96,7 @@ def read_recording(source: Source, *, format: str | None = None, name: str | Non
     fmt, source, where, options = resolve_format(source, format, name, topic, axis,
                                                  ReadOptions(sample_rate_hz, channel,
                                                              tachometer_channel, units))
-    label = None if is_path(source) else where
+    label = name if is_path(source) else where
     if fmt == "csv":
         from diagnostics.recordings.csv_format import read_csv
 

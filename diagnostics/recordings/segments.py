@@ -73,7 +73,7 @@ def read_segments(source: Source, *, max_samples: int, format: str | None = None
     where = describe(source, name)
     size = check_piece_size(max_samples, where)
     fmt, source, where, options = resolve_format(source, format, name, topic, axis, options)
-    label = None if is_path(source) else where
+    label = name if is_path(source) else where
     if fmt == "csv":
         from diagnostics.recordings.csv_format import iter_csv_segments
 
@@ -159,7 +159,7 @@ def recording_length(source: Source, *, format: str | None = None, name: str | N
     """
     options = ReadOptions(sample_rate_hz, channel, tachometer_channel, units)
     fmt, source, where, options = resolve_format(source, format, name, topic, axis, options)
-    label = None if is_path(source) else where
+    label = name if is_path(source) else where
     if fmt == "csv":
         from diagnostics.recordings.csv_format import csv_reader
 

@@ -57,18 +57,21 @@ def is_bytes(source: object) -> bool:
 
 
 def describe(source: object, name: str | None = None) -> str:
-    """What messages call ``source``: its path, else ``name``, else a file object's own name,
-    else ``"<bytes>"`` or ``"<file object>"``.
+    """What messages call ``source``: ``name`` when given, else its path, else a file object's
+    own name, else ``"<bytes>"`` or ``"<file object>"``.
+
+    ``name`` wins over a path so that a file read from a temporary path (an upload spooled by
+    the service) is named as its user knows it.
 
     Raises
     ------
     TypeError
         ``source`` is none of a path, bytes or a file object (a programming error).
     """
-    if is_path(source):
-        return str(source)
     if name is not None:
         return str(name)
+    if is_path(source):
+        return str(source)
     if is_bytes(source):
         return "<bytes>"
     if not (hasattr(source, "read") or hasattr(source, "write")):

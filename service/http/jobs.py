@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import json
 import math
-import mmap
 import tempfile
 import warnings
 from collections.abc import Iterator
@@ -63,8 +62,8 @@ def diagnose_job(record_path: str, gear_tables: dict[str, Any] | None,
     """Diagnose a spooled upload; the contract's report as JSON bytes (plus the spectrum if asked).
 
     The use case of ``sidebands diagnose`` (:func:`service.usecases.diagnose_source`) on the
-    spool files, handed over as content (:func:`_opened`) so that the readers call them by
-    their form field rather than by their spool path.
+    spool files, read from their paths (in pieces, bounded memory) and called by their form
+    field rather than by their spool path.
 
     Parameters
     ----------
@@ -90,14 +89,15 @@ def diagnose_job(record_path: str, gear_tables: dict[str, Any] | None,
     """
     from service.usecases import diagnose_source
 
-    with contextlib.ExitStack() as files:
-        record = _opened(record_path, files)
-        baseline = _opened(baseline_path, files) if baseline_path is not None else None
-        with _in_form_field(gear_tables is not None):
-            result = diagnose_source(record, gear_tables, baseline=baseline, name=record_name,
-                                     baseline_name=baseline_name, topic=topic, axis=axis,
-                                     sample_rate_hz=sample_rate_hz, channel=channel,
-                                     tachometer_channel=tachometer_channel, units=units)
+    with _in_form_field(gear_tables is not None):
+        # The spool paths themselves: read from a path, a record of any length is read in
+        # pieces in bounded memory (docs/recordings.md, "Long records"); ``name`` is what the
+        # messages call it, never the spool path.
+        result = diagnose_source(Path(record_path), gear_tables,
+                                 baseline=None if baseline_path is None else Path(baseline_path),
+                                 name=record_name, baseline_name=baseline_name, topic=topic,
+                                 axis=axis, sample_rate_hz=sample_rate_hz, channel=channel,
+                                 tachometer_channel=tachometer_channel, units=units)
     report = result.report.model_copy(update={"record": result.report.record.model_copy(
         update={"source": source})})
     raw = report.model_dump_json().encode()
@@ -105,20 +105,6 @@ def diagnose_job(record_path: str, gear_tables: dict[str, Any] | None,
         return raw
     view = json.dumps(spectrum_view(result), allow_nan=False, separators=(",", ":")).encode()
     return raw[:-1] + b',"spectrum":' + view + b"}"
-
-
-def _opened(path: str, files: contextlib.ExitStack) -> Any:
-    """A spooled upload as the readers read it best without a path: an MCAP file as an open file
-    (read as a stream), a CSV file as a memory map (parsed in place, never copied whole)."""
-    from diagnostics.recordings import sniff_format
-
-    fh = files.enter_context(open(path, "rb"))  # noqa: SIM115 - closed by the stack
-    if sniff_format(fh.read(4096)) != "csv":
-        fh.seek(0)
-        return fh
-    # Not closed here: an error's traceback may still hold arrays viewing the map, and closing
-    # it under them fails; the map is unmapped when the last view goes (after the job).
-    return memoryview(mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ))
 
 
 def spectrum_view(diagnosis: Any, half_width_orders: float = SPECTRUM_HALF_WIDTH_ORDERS) -> dict:

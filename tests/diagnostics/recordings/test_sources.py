@@ -48,10 +48,11 @@ def test_anything_else_is_not_told(head: bytes) -> None:
 
 
 def test_where_names_the_source(tmp_path) -> None:
-    """Messages start with the path, the given name, a file object's own name, or a
-    placeholder that says what kind of source it was."""
+    """Messages start with the given name (a spooled upload is named as its user knows it, not
+    by its temporary path), else the path, a file object's own name, or a placeholder that
+    says what kind of source it was."""
     assert describe(tmp_path / "a.csv") == str(tmp_path / "a.csv")
-    assert describe(tmp_path / "a.csv", "ignored for paths") == str(tmp_path / "a.csv")
+    assert describe(tmp_path / "a.csv", "file 'a.csv'") == "file 'a.csv'"
     assert describe(b"time_s") == "<bytes>"
     assert describe(b"time_s", "upload.csv") == "upload.csv"
     assert describe(io.BytesIO()) == "<file object>"
