@@ -40,6 +40,12 @@ FLAG_HINTS = {
     "tachometer_channel": "choose one with --tachometer-channel NAME|INDEX",
     "sample_rate_hz": "give it with --sample-rate HZ",
     "units": "give --units m/s^2|g|mm/s^2 ...",
+    "scheduler": "check --scheduler tcp://HOST:8786, or leave it out for a local cluster",
+    "workers": "give --workers N with N >= 1",
+}
+#: What an interrupted command leaves, when it is not "nothing".
+INTERRUPTED_LEAVES = {
+    "dataset": "the recordings completed so far are kept; run the same command again to resume",
 }
 
 
@@ -153,6 +159,32 @@ def _cmd_diagnose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    _require_file(args.spec, "a dataset SPEC .toml")
+    from service.usecases import make_dataset
+    from simulator.dataset.spec import load_dataset_spec
+
+    spec = load_dataset_spec(args.spec)
+    count = spec.dataset.count
+    progress = _Progress(f"dataset {os.path.basename(args.spec)}: {count} recordings")
+    try:
+        result = make_dataset(spec, args.output, scheduler=args.scheduler, workers=args.workers,
+                              progress=lambda done, total: progress(done / total))
+    except ModuleNotFoundError as exc:
+        print(f"sidebands dataset: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        progress.close()
+    print(f"{args.output}: {count} recordings, {result.written} made, {result.skipped} already "
+          f"complete, {result.failed} failed; manifest.csv, manifest.parquet, dataset.json")
+    if result.failed:
+        first = next(r for r in result.rows if r["status"] == "failed")
+        print(f"sidebands dataset: warning: {result.failed} recordings failed (the first, "
+              f"{first['file']}: {first['error']}); each error is in manifest.csv",
+              file=sys.stderr)
+    return 0
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     from service.http.server import serve
 
@@ -224,6 +256,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the contract's JSON")
     p.set_defaults(func=_cmd_modes)
 
+    what = "a labelled synthetic dataset on Dask (contract: Datasets)"
+    p = sub.add_parser("dataset", help=what, description=(
+        f"{what.capitalize()}: the recordings a SPEC draws (a scenario whose values may be "
+        "{choice = [...]} or {range = [lo, hi]}, plus [dataset] count, seed, format, "
+        "healthy_fraction), manifest.csv and manifest.parquet with every drawn value and label, "
+        "and dataset.json. A second run skips complete recordings and resumes an interrupted "
+        "one (docs/datasets.md)."))
+    p.add_argument("spec", help="dataset SPEC TOML file")
+    p.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="dataset folder (created if missing)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="tcp://HOST:8786 of a running Dask scheduler (`dask scheduler`); default "
+                        "a local cluster")
+    p.add_argument("--workers", type=int, metavar="K",
+                   help="local cluster: worker processes (default one per core); with "
+                        "--scheduler: wait for K workers")
+    p.set_defaults(func=_cmd_dataset)
+
     what = "the HTTP service and its page (contract: HTTP)"
     p = sub.add_parser("serve", help=what, description=(
         f"{what.capitalize()} on uvicorn: POST /v1/diagnoses, /v1/simulations, /v1/modes, "
@@ -286,10 +336,12 @@ def main(argv: Sequence[str] | None = None,
         print(f"sidebands {args.command}: {worded(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"sidebands {args.command}: interrupted; nothing was written", file=sys.stderr)
+        leaves = INTERRUPTED_LEAVES.get(args.command, "nothing was written")
+        print(f"sidebands {args.command}: interrupted; {leaves}", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Terminated:
-        print(f"sidebands {args.command}: terminated; nothing was written", file=sys.stderr)
+        leaves = INTERRUPTED_LEAVES.get(args.command, "nothing was written")
+        print(f"sidebands {args.command}: terminated; {leaves}", file=sys.stderr)
         return EXIT_TERMINATED
     except BrokenPipeError:
         # The reader of stdout left (`| head`): no traceback, and no second error at exit.

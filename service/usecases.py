@@ -28,6 +28,8 @@ from simulator.scenario import Scenario, in_file, scenario_from_dict
 if TYPE_CHECKING:
     from diagnostics.diagnosis import Diagnosis
     from diagnostics.recordings.recording import Recording
+    from simulator.dataset.runner import DatasetResult
+    from simulator.dataset.spec import DatasetSpec
 
 #: A recording as a use case takes it: a path, its content, or an open binary file.
 RecordSource = str | os.PathLike[str] | bytes | bytearray | memoryview | IO[bytes]
@@ -215,6 +217,62 @@ def simulate_to_path(scenario: Scenario | Mapping[str, Any], path: str | os.Path
 
     write_recording(recording, path)
     return recording
+
+
+#: Packages a dataset needs beyond the core (the ``dataset`` extra), and what each does there.
+DATASET_PACKAGES = {"distributed": "runs the recordings", "pyarrow": "writes manifest.parquet"}
+
+
+def make_dataset(spec: DatasetSpec | Mapping[str, Any], directory: str | os.PathLike[str], *,
+                 scheduler: str | None = None, workers: int | None = None,
+                 progress: Callable[[int, int], None] | None = None,
+                 name: str | None = None) -> DatasetResult:
+    """Make or complete a labelled dataset (contract: "Datasets"; docs/datasets.md).
+
+    Parameters
+    ----------
+    spec : DatasetSpec or mapping
+        A validated spec, or its tables (validated here, before any work starts).
+    directory : path
+        The dataset folder (created if missing).
+    scheduler : str, optional
+        ``tcp://HOST:PORT`` of a running Dask scheduler; default a local cluster.
+    workers : int, optional
+        Worker processes of the local cluster (default one per core), or the workers to wait
+        for on a running one.
+    progress : callable, optional
+        Called with (recordings finished, recordings in all).
+    name : str, optional
+        The spec's file name, put in front of error messages about its keys.
+
+    Returns
+    -------
+    DatasetResult
+
+    Raises
+    ------
+    InputError
+        A bad spec value (its key named), a folder that cannot be written, an unreachable
+        scheduler (``supply="scheduler"``) or a worker count below 1 (``supply="workers"``).
+    ModuleNotFoundError
+        The ``dataset`` extra is not installed (the message says how to install it).
+    """
+    import importlib.util
+
+    from simulator.dataset.spec import DatasetSpec, dataset_spec_from_dict
+
+    if not isinstance(spec, DatasetSpec):
+        spec = dataset_spec_from_dict(dict(spec), name)
+    if workers is not None and workers < 1:
+        raise InputError(f"{workers} workers: give at least 1", supply="workers")
+    for package, does in DATASET_PACKAGES.items():
+        if importlib.util.find_spec(package) is None:
+            raise ModuleNotFoundError(f"{package} ({does}) is not installed: install the dataset "
+                                      "extra, pip install 'sidebands[dataset]'", name=package)
+    from simulator.dataset.runner import generate_dataset
+
+    return generate_dataset(spec, directory, scheduler=scheduler, workers=workers,
+                            progress=progress)
 
 
 def check_output_path(path: str | os.PathLike[str]) -> str:

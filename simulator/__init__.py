@@ -3,6 +3,7 @@
 Public names (the rest is internal)::
 
     from simulator import load_scenario, natural_modes, resolve_physics, simulate_recording
+    from simulator import generate_dataset, load_dataset_spec     # datasets (docs/datasets.md)
 
     scenario = load_scenario("examples/healthy.toml")
     record = simulate_recording(scenario, duration_s=4.2)
@@ -19,6 +20,16 @@ from typing import TYPE_CHECKING
 from diagnostics.lazy_exports import lazy_exports
 
 if TYPE_CHECKING:
+    from simulator.dataset import (
+        DatasetResult,
+        DatasetSpec,
+        DrawnRecording,
+        dataset_spec_from_dict,
+        draw_recording,
+        generate_dataset,
+        load_dataset_spec,
+        read_manifest,
+    )
     from simulator.dynamics import simulate_dynamics
     from simulator.examples import shipped_scenario
     from simulator.integrator import DynamicResponse
@@ -44,18 +55,34 @@ _SOURCES = {
     "check_record": "simulator.recording",
     "ground_truth": "simulator.recording",
     "shipped_scenario": "simulator.examples",
+    "DatasetSpec": "simulator.dataset.spec",
+    "DatasetResult": "simulator.dataset.runner",
+    "DrawnRecording": "simulator.dataset.draw",
+    "dataset_spec_from_dict": "simulator.dataset.spec",
+    "draw_recording": "simulator.dataset.draw",
+    "generate_dataset": "simulator.dataset.runner",
+    "load_dataset_spec": "simulator.dataset.spec",
+    "read_manifest": "simulator.dataset.manifest",
 }
 
 __all__ = [
+    "DatasetResult",
+    "DatasetSpec",
+    "DrawnRecording",
     "DynamicResponse",
     "Fault",
     "Mode",
     "PhysicalParameters",
     "Scenario",
     "check_record",
+    "dataset_spec_from_dict",
+    "draw_recording",
+    "generate_dataset",
     "ground_truth",
+    "load_dataset_spec",
     "load_scenario",
     "natural_modes",
+    "read_manifest",
     "read_tables",
     "resolve_physics",
     "scenario_from_dict",
