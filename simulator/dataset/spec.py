@@ -256,7 +256,8 @@ def _field(model: type[BaseModel], name: str, key: str) -> tuple[type[BaseModel]
         return None, _check_n_planets
     info = model.model_fields.get(name)
     if info is None:
-        allowed = ", ".join(model.model_fields) + (", n_planets" if model is GearSet else "")
+        extra = {GearSet: ", n_planets", Fault: ", weight"}.get(model, "")
+        allowed = ", ".join(model.model_fields) + extra
         raise InputError(f"unknown key; the keys here are {allowed}", key)
     sub = _model_in(info.annotation)
     if sub is not None:
