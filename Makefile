@@ -30,6 +30,7 @@ bench: install
 	$(PY) bench/recordings.py
 	$(PY) bench/diagnose.py
 	$(PY) bench/attribution.py
+	$(PY) bench/dataset.py
 
 lint: install
 	$(VENV)/bin/ruff check .

@@ -13,7 +13,10 @@ N=4 sets (46/26/98, sequentially phased, and 52/22/96, in phase), a 3-planet 25/
 ``(Z_s + Z_r)/N`` whole; checked by ``GearSet``). The suggested 40/20/80 sun-fixed set is not
 used: with the sun held ``H_p/c = Z_s/Z_p = 2`` and ``H_r/c = 1/2``, so planet sidebands fall on
 the healthy grid and no planet run-out can be seen. Three populations (``SEEDS``) are drawn from
-this design and scored pooled and one by one. Per gear set and population ``PER_SET`` records:
+this design and scored pooled and one by one. Every record is drawn by the dataset generator
+(``simulator.dataset``, docs/datasets.md), one spec per gear set and kind of record
+(``population_spec``), so each is reproducible from its spec, seed and index alone. Per gear set
+and population ``PER_SET`` records:
 about 22 % healthy, the rest faults of the sun, the ring and every planet in turn, each a physical run-out
 ("am+fm": the paper's contact analysis gives a run-out both coefficients); run-out uniform in
 5-40 um, run-out angle uniform; additive white noise at an SNR uniform in 0-30 dB; speed drift
@@ -160,91 +163,137 @@ def _held_members(name: str) -> tuple[str, ...]:
 
 
 def make_specs(quick: bool, seed: int = SEED, sweep: bool = True) -> list[dict]:
-    """The labelled records of one population (deterministic for a seed)."""
-    rng = np.random.default_rng(seed)
+    """The labelled records of one population (deterministic for a seed), drawn by the dataset
+    generator (:mod:`simulator.dataset`).
+
+    Each group of records of one gear set and one kind (healthy, a planet fault, a sun fault, a
+    ring fault, an idealised AM or FM fault, a sweep point) is a dataset spec of its own with
+    ``count`` records, so the design's exact counts per member are kept while every drawn value
+    (speed, drift, run-out, run-out angle, the faulty planet, the noise seed) comes from the
+    generator's draw of that record. Its seed is derived from the population's seed, the gear
+    set and the group (``SeedSequence``). What is not a scenario value (the SNR, the baseline's
+    drift and noise seed) is drawn per record from ``SeedSequence([group seed, index, 1])``.
+    """
     specs: list[dict] = []
     per_set, healthy = (5, 1) if quick else (PER_SET, HEALTHY_PER_SET)
-    for name in GEARSETS:
-        gs = _gearset(name)
-        n = gs.n_planets
+    for s, name in enumerate(GEARSETS):
         faulty = per_set - healthy
         n_planet = round(faulty * 0.45)
         n_sun = (faulty - n_planet + 1) // 2
-        members = ([None] * healthy + [("planet", 1 + i % n) for i in range(n_planet)]
-                   + [("sun", None)] * n_sun + [("ring", None)] * (faulty - n_planet - n_sun))
-        for k, m in enumerate(members):
-            spec = _random_spec(rng, name, len(specs), m)
-            spec["index_in_set"] = k
-            specs.append(spec)
+        groups = [(None, healthy), ("planet", n_planet), ("sun", n_sun),
+                  ("ring", faulty - n_planet - n_sun)]
+        k = 0
+        for g, (member, count) in enumerate(groups):
+            for spec in _drawn_specs(name, _group_seed(seed, s, g), count, member):
+                spec.update(id=len(specs), index_in_set=k)
+                specs.append(spec)
+                k += 1
     if not quick:
-        for name in GEARSETS:
-            gs = _gearset(name)
-            central = "sun" if gs.fixed != "sun" else "ring"
+        for s, name in enumerate(GEARSETS):
+            central = "sun" if _gearset(name).fixed != "sun" else "ring"
             for k in range(IDEALISED_PER_SET):
                 member = "planet" if k % 2 == 0 else central
-                planet = int(rng.integers(1, gs.n_planets + 1)) if member == "planet" else None
-                spec = _random_spec(rng, name, len(specs), (member, planet))
-                spec.update(modulation="am" if k < IDEALISED_PER_SET // 2 else "fm",
-                            idealised=True)
-                specs.append(spec)
-        for name in SWEEP_SETS if sweep else ():
-            gs = _gearset(name)
-            central = "sun" if gs.fixed != "sun" else "ring"
-            for runout in SWEEP_RUNOUTS_UM:
-                for member in ("planet", central):
-                    planet = int(rng.integers(1, gs.n_planets + 1)) if member == "planet" else None
-                    spec = _random_spec(rng, name, len(specs), (member, planet))
-                    spec.update(runout_um=runout, snr_db=10.0, sweep=True)
+                modulation = "am" if k < IDEALISED_PER_SET // 2 else "fm"
+                for spec in _drawn_specs(name, _group_seed(seed, s, 10 + k), 1, member,
+                                         modulation=modulation):
+                    spec.update(id=len(specs), idealised=True)
                     specs.append(spec)
+        for s, name in enumerate(SWEEP_SETS if sweep else ()):
+            central = "sun" if _gearset(name).fixed != "sun" else "ring"
+            for r, runout in enumerate(SWEEP_RUNOUTS_UM):
+                for m, member in enumerate(("planet", central)):
+                    for spec in _drawn_specs(name, _group_seed(seed, 100 + s, 10 * r + m), 1,
+                                             member, runout_um=runout):
+                        spec.update(id=len(specs), snr_db=10.0, sweep=True)
+                        specs.append(spec)
     return specs
 
 
-def _random_spec(rng: np.random.Generator, name: str, rid: int, member) -> dict:
+def _group_seed(seed: int, *path: int) -> int:
+    """A dataset seed for one group of records of a population."""
+    return int(np.random.SeedSequence([seed, *path]).generate_state(2, np.uint64)[0] >> 1)
+
+
+def population_spec(name: str, seed: int, count: int, member: str | None, *,
+                    modulation: str = "am+fm", runout_um: float | None = None):
+    """The dataset spec of ``count`` records of gear set ``name``: healthy (``member`` None) or a
+    run-out of ``member`` (a planet: any of them), with the bench's draws (module docstring)."""
+    from simulator.dataset import dataset_spec_from_dict
+
     lo, hi = GEARSETS[name]["fc_range"]
-    spec = {
-        "id": rid, "gearset": name, "carrier_hz": float(rng.uniform(lo, hi)),
-        "snr_db": float(rng.uniform(*SNR_RANGE_DB)),
-        "drift": float(rng.uniform(-DRIFT_MAX, DRIFT_MAX)),
-        "seed": int(rng.integers(1, 2**31 - 1)), "base_seed": int(rng.integers(1, 2**31 - 1)),
-        "base_drift": float(rng.uniform(-DRIFT_MAX, DRIFT_MAX)),
-        "member": None, "planet": None, "runout_um": 0.0, "phase_deg": 0.0, "modulation": None,
-        "held": False, "sweep": False, "idealised": False,
-    }
+    mesh_order = _gearset(name).orders("carrier").mesh
+    faults = []
     if member is not None:
         # A run-out modulates both the amplitude and the phase of its meshes (the paper's
         # contact analysis gives both coefficients): "am+fm" is the physical fault.
-        spec.update(member=member[0], planet=member[1],
-                    runout_um=float(rng.uniform(*RUNOUT_RANGE_UM)),
-                    phase_deg=float(rng.uniform(0.0, 360.0)), modulation="am+fm",
-                    held=member[0] in _held_members(name))
-    return spec
+        fault = {"member": member,
+                 "runout_um": runout_um if runout_um is not None
+                 else {"range": list(RUNOUT_RANGE_UM)},
+                 "phase_deg": {"range": [0.0, 360.0]}, "modulation": modulation}
+        if member == "planet":
+            fault["planet"] = "any"
+        faults.append(fault)
+    data = {
+        "dataset": {"count": count, "seed": seed, "healthy_fraction": 1.0 if member is None
+                    else 0.0},
+        "gearset": GEARSETS[name]["gearset"],
+        "operating": {"mesh_frequency_hz": {"range": [lo * mesh_order, hi * mesh_order]}},
+        "model": {"convention": "physical", "fm_form": "phase"},
+        "faults": faults,
+        "sensor": {"sample_rate_hz": SAMPLE_RATE_HZ, "duration_s": DURATION_S,
+                   "speed_drift": {"range": [-DRIFT_MAX, DRIFT_MAX]}, "noise_rms_m_s2": 0.0,
+                   "tachometer": True},
+    }
+    return dataset_spec_from_dict(data, f"population {name}")
+
+
+def _drawn_specs(name: str, seed: int, count: int, member: str | None, **kinds) -> list[dict]:
+    """The bench's record specs of one group, each from the generator's draw of its index."""
+    from simulator.dataset import draw_recording
+
+    if count == 0:
+        return []
+    spec = population_spec(name, seed, count, member, **kinds)
+    mesh_order = _gearset(name).orders("carrier").mesh
+    out = []
+    for index in range(count):
+        draw = draw_recording(spec, index)
+        if draw.error is not None:
+            raise RuntimeError(f"{name}, group seed {seed}, record {index}: {draw.error}")
+        scenario = draw.scenario
+        extra = np.random.default_rng(np.random.SeedSequence([seed, index, 1]))
+        record = {
+            "id": index, "gearset": name,
+            "carrier_hz": scenario.operating.mesh_frequency_hz / mesh_order,
+            "snr_db": float(extra.uniform(*SNR_RANGE_DB)),
+            "drift": scenario.sensor.speed_drift, "seed": scenario.sensor.seed,
+            "base_seed": int(extra.integers(1, 2**31 - 1)),
+            "base_drift": float(extra.uniform(-DRIFT_MAX, DRIFT_MAX)),
+            "member": None, "planet": None, "runout_um": 0.0, "phase_deg": 0.0,
+            "modulation": None, "held": False, "sweep": False, "idealised": False,
+            "scenario": scenario.to_json_dict(),
+        }
+        if scenario.faults:
+            fault = scenario.faults[0]
+            record.update(member=fault.member, planet=fault.planet, runout_um=fault.runout_um,
+                          phase_deg=fault.phase_deg, modulation=fault.modulation,
+                          held=fault.member in _held_members(name))
+        out.append(record)
+    return out
 
 
 # ------------------------------------------------------------------------------------------------
 # one record (worker)
 # ------------------------------------------------------------------------------------------------
 def _scenario(spec: dict, healthy: bool = False, drift: float | None = None):
+    """The drawn scenario of a record; ``healthy`` without its fault, ``drift`` another drift."""
     from simulator.scenario import scenario_from_dict
 
-    gs = _gearset(spec["gearset"])
-    mesh_hz = spec["carrier_hz"] * gs.orders("carrier").mesh
-    faults = []
-    if spec["member"] is not None and not healthy:
-        fault = {"member": spec["member"], "runout_um": spec["runout_um"],
-                 "phase_deg": spec["phase_deg"], "modulation": spec["modulation"]}
-        if spec["planet"] is not None:
-            fault["planet"] = spec["planet"]
-        faults.append(fault)
-    data = {
-        "gearset": GEARSETS[spec["gearset"]]["gearset"],
-        "operating": {"mesh_frequency_hz": mesh_hz},
-        "model": {"convention": "physical", "fm_form": "phase"},
-        "faults": faults,
-        "sensor": {"sample_rate_hz": SAMPLE_RATE_HZ,
-                   "duration_s": DURATION_S,
-                   "speed_drift": spec["drift"] if drift is None else drift,
-                   "noise_rms_m_s2": 0.0, "tachometer": True},
-    }
+    data = json.loads(json.dumps(spec["scenario"]))
+    if healthy:
+        data["faults"] = []
+    if drift is not None:
+        data["sensor"]["speed_drift"] = drift
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return scenario_from_dict(data)
