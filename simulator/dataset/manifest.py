@@ -40,6 +40,19 @@ COLUMNS = (
 )
 
 
+#: Parquet types of the fixed columns (the drawn ones are inferred), so that every manifest has
+#: the same schema whatever its values (a column of a dataset without failures is still text).
+_INT, _REAL, _TEXT = "int64", "float64", "string"
+COLUMN_TYPES = {
+    "index": _INT, "file": _TEXT, "status": _TEXT, "error": _TEXT, "fault_member": _TEXT,
+    "fault_planet": _INT, "runout_um": _REAL, "fault_phase_deg": _REAL, "fault_modulation": _TEXT,
+    "sun_teeth": _INT, "planet_teeth": _INT, "ring_teeth": _INT, "n_planets": _INT,
+    "fixed": _TEXT, "mesh_frequency_hz": _REAL, "carrier_hz": _REAL, "sample_rate_hz": _REAL,
+    "duration_s": _REAL, "noise_rms_m_s2": _REAL, "speed_drift": _REAL, "noise_seed": _INT,
+    "attempts": _INT, "bytes": _INT, "sha256": _TEXT,
+}
+
+
 def manifest_row(draw: DrawnRecording, file: str) -> dict[str, Any]:
     """The manifest row of a drawn recording, before it is made (``status`` from the draw).
 
@@ -116,7 +129,8 @@ def manifest_parquet_bytes(rows: list[dict[str, Any]]) -> bytes:
     for c in columns:
         values = [row.get(c) for row in rows]
         try:
-            arrays[c] = pa.array(values)
+            kind = COLUMN_TYPES.get(c)
+            arrays[c] = pa.array(values, type=None if kind is None else pa.type_for_alias(kind))
         except (pa.ArrowInvalid, pa.ArrowTypeError):
             arrays[c] = pa.array([None if v is None else _cell(v) for v in values],
                                  type=pa.string())

@@ -117,3 +117,32 @@ def test_a_recording_outside_the_dataset_is_refused() -> None:
     """Index 12 of a 12-recording dataset does not exist."""
     with pytest.raises(InputError, match="not in a dataset of 12"):
         draw_recording(_spec(), 12)
+
+
+WHOLE_TABLE = SMALL_SPEC.replace("""[gearset]
+sun_teeth = {choice = [40, 48]}
+planet_teeth = {range = [17, 22]}
+n_planets = {choice = [3, 4]}
+""", """[gearset]
+choice = [
+    {sun_teeth = 80, planet_teeth = 30, ring_teeth = 140, n_planets = 4},
+    {sun_teeth = 73, planet_teeth = 26, ring_teeth = 125, planet_angles_deg = [0.0, 90.909, 180.0, 270.909]},
+]
+""")
+
+
+def test_a_whole_table_can_be_drawn() -> None:
+    """gearset = {choice = [table, table]}: each recording gets one of the two published sets
+    whole, and the manifest's drawn values say which (``gearset.choice``)."""
+    spec = _spec(WHOLE_TABLE, count=20)
+    for i in range(20):
+        d = draw_recording(spec, i)
+        k = d.drawn["gearset.choice"]
+        assert d.scenario.gearset.sun_teeth == (80, 73)[k]
+    assert {draw_recording(spec, i).drawn["gearset.choice"] for i in range(20)} == {0, 1}
+
+
+def test_a_bad_value_inside_a_drawn_table_names_its_item() -> None:
+    """A bad value in the second item of a whole-table choice is named with the item's index."""
+    with pytest.raises(InputError, match=r"gearset\.choice\[1\]\.ring_teeth"):
+        _spec(WHOLE_TABLE.replace("ring_teeth = 125", "ring_teeth = -125"))
