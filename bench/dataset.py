@@ -11,12 +11,16 @@ run-out, ``--duration`` s at 51.2 kHz, MCAP) into a new folder. Timed: from subm
 to the manifest written, so drawing, simulating, writing, hashing and the manifest all count.
 
 Figures: recordings per minute per worker count; the speed-up of 2 workers over 1 (target
->= 1.7x on this 2-core machine); the per-recording cost on one worker (core-seconds); the
+>= 1.7x on this 2-core machine); the per-recording cost on one worker (wall seconds), and the CPU
+seconds the workers spent per recording (``time.process_time`` in each worker: what a recording
+costs whatever else loads the machine); the
 estimate for 10,000 recordings on 64 cores, ``10000 * cost / (64 * e)`` with ``e`` the parallel
 efficiency per worker measured here (speed-up / workers): it assumes the cluster's cores are as
 fast as these and that the efficiency holds at 64 workers (the tasks share nothing, so only the
 scheduler's overhead, about 1 ms a task, and the shared file system's bandwidth could lower it).
-A shorter ``--duration`` scales the cost by the simulated time: the integration is linear in it.
+A shorter ``--duration`` scales the cost by the simulated time; the integration is linear in it,
+but the dropped start-up transient is integrated whatever the duration, so a short record
+overstates the cost of a 30 s one.
 Exits 0 whatever the outcome; PASS/FAIL per target.
 """
 
@@ -67,6 +71,12 @@ def _warm_up() -> None:
     simulate_recording(shipped_scenario(), duration_s=0.05)
 
 
+def _cpu_s() -> float:
+    """CPU time of a worker process so far (s): what its work cost, whatever else loads the
+    machine."""
+    return time.process_time()
+
+
 def measure(spec, workers: int, folder: Path) -> dict:
     """Make the dataset on a warmed-up local cluster of ``workers`` workers; timings."""
     from simulator.dataset import dask_client, generate_dataset
@@ -76,10 +86,13 @@ def measure(spec, workers: int, folder: Path) -> dict:
         client.wait_for_workers(workers)
         client.run(_warm_up)
         t_start = time.perf_counter() - t0
+        cpu0 = client.run(_cpu_s)
         t1 = time.perf_counter()
         result = generate_dataset(spec, folder, client=client)
         wall = time.perf_counter() - t1
-    return {"workers": workers, "wall_s": wall, "startup_s": t_start,
+        cpu1 = client.run(_cpu_s)
+    cpu = sum(cpu1[w] - cpu0[w] for w in cpu1 if w in cpu0)
+    return {"workers": workers, "wall_s": wall, "startup_s": t_start, "cpu_s": cpu,
             "per_minute": 60.0 * spec.dataset.count / wall, "failed": result.failed,
             "made": result.written}
 
@@ -102,7 +115,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['startup_s']:.1f} s, not counted)", file=sys.stderr, flush=True)
     scale = 30.0 / args.duration
     base = runs[0]
-    cost_s = base["wall_s"] * base["workers"] / args.count  # core-seconds per recording
+    cost_s = base["wall_s"] * base["workers"] / args.count  # worker-seconds per recording
+    cpu_s = sum(r["cpu_s"] for r in runs) / (len(runs) * args.count)  # CPU-seconds per recording
     print(f"Dataset throughput: {args.count} recordings of {args.duration:g} s at 51.2 kHz "
           f"(MCAP), {os.cpu_count()} cores\n")
     print("| workers | wall (s) | recordings/min | recordings/min, 30 s records | speed-up |")
@@ -117,15 +131,18 @@ def main(argv: list[str] | None = None) -> int:
         ok = speedup >= TARGET_SPEEDUP
         print(f"Speed-up with {two['workers']} workers: {speedup:.2f}x (target >= "
               f"{TARGET_SPEEDUP}x): {'PASS' if ok else 'FAIL'}")
-        efficiency = speedup / two["workers"]
+        efficiency = min(1.0, speedup / two["workers"])
     else:
         efficiency = 1.0
-    cost_30 = cost_s * scale
-    print(f"Per-recording cost, one worker: {cost_s:.2f} core-s ({cost_30:.2f} core-s for a 30 s "
-          f"record: {30.0 / cost_30:.1f}x real time)")
-    hours = CLUSTER_RECORDINGS * cost_30 / (CLUSTER_CORES * efficiency) / 3600.0
-    print(f"Estimate, {CLUSTER_RECORDINGS} recordings of 30 s on {CLUSTER_CORES} cores at "
-          f"{100 * efficiency:.0f} % efficiency: {hours:.2f} h ({60 * hours:.0f} min)")
+    cost_30, cpu_30 = cost_s * scale, cpu_s * scale
+    print(f"Per-recording cost, one worker: {cost_s:.2f} s of wall time ({cost_30:.2f} s for a "
+          f"30 s record: {30.0 / cost_30:.1f}x real time); CPU time in the workers "
+          f"{cpu_s:.2f} s ({cpu_30:.2f} s for 30 s: {30.0 / cpu_30:.1f}x real time per core)")
+    for label, cost in (("wall time on one worker", cost_30), ("CPU time", cpu_30)):
+        hours = CLUSTER_RECORDINGS * cost / (CLUSTER_CORES * efficiency) / 3600.0
+        print(f"Estimate from the {label}, {CLUSTER_RECORDINGS} recordings of 30 s on "
+              f"{CLUSTER_CORES} cores at {100 * efficiency:.0f} % efficiency: {hours:.2f} h "
+              f"({60 * hours:.0f} min)")
     return 0
 
 
