@@ -22,7 +22,6 @@ from tests.service.http.conftest import Recorded, Server, running_server, scenar
 
 CONCURRENT = 16
 HEALTH_BUDGET_S = 0.100
-STALL_LIMIT_S = 1.0
 TIGHT_TIMEOUT_S = 2.0
 
 
@@ -71,14 +70,10 @@ def test_sixteen_concurrent_diagnoses_succeed_while_health_stays_fast(
     assert [r.status_code for r in answers] == [200] * CONCURRENT
     assert all(r.json()["attributions"][0]["planet"] == 2 for r in answers)
     assert len(probes) >= 10
-    # The issue asks for every probe within 100 ms. Single probes still take 0.1-0.3 s on this
-    # 2-core machine, on a quiet one too (load 1.3), while 95 % stay under 0.1 s: something on
-    # the event loop holds it for a fraction of a second under 16 uploads (issue 9, open). The
-    # 95th percentile is held to the budget and every probe to STALL_LIMIT_S (an analysis on the
-    # event loop would stall it for seconds).
-    ranked = sorted(probes)
-    assert ranked[int(0.95 * (len(ranked) - 1))] < HEALTH_BUDGET_S, ranked[-5:]
-    assert ranked[-1] < STALL_LIMIT_S, ranked[-5:]
+    # Every probe, not a percentile: nothing but request parsing runs on the event loop (spool
+    # writes and removal in threads, no thread-pool hop for the dependencies), and the workers
+    # run at a lower CPU priority than the server.
+    assert max(probes) < HEALTH_BUDGET_S, sorted(probes)[-5:]
 
 
 @pytest.fixture(scope="module")
