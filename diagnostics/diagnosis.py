@@ -32,7 +32,7 @@ import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -70,6 +70,29 @@ class GearContext:
     tachometer_member: str | None = None
     pulses_per_revolution: int = 1
 
+    @property
+    def tachometer_locates_planets(self) -> bool:
+        """Whether a tachometer pulse marks one carrier position: a once-per-revolution pulse on
+        the reference shaft. An input-shaft pulse, or one of several per turn, comes back at
+        other carrier angles, so it gives the speed but not where planet 1 is."""
+        member = self.tachometer_member or self.gearset.reference_shaft
+        return member == self.gearset.reference_shaft and self.pulses_per_revolution == 1
+
+
+#: Where a ``[sensor] tachometer_shaft`` may say the tachometer sits.
+TachometerShaft = Literal["sun", "ring", "planet", "carrier", "input", "output"]
+
+
+def shaft_member(gearset: GearSet, shaft: str) -> str:
+    """The member a shaft name designates: ``"input"`` is the driven-in member
+    (:attr:`~diagnostics.kinematics.GearSet.input_member`), ``"output"`` the other turning one
+    (the carrier, or the ring when the carrier is held); a member names itself."""
+    if shaft == "input":
+        return gearset.input_member
+    if shaft == "output":
+        return "carrier" if gearset.fixed != "carrier" else "ring"
+    return shaft
+
 
 class SensorFacts(BaseModel):
     """What a ``[sensor]`` table tells the diagnosis that a record does not carry.
@@ -83,6 +106,11 @@ class SensorFacts(BaseModel):
 
     #: Carrier angle from the tachometer pulse to planet 1 entering the transducer's view, degrees.
     planet1_offset_deg: Annotated[float, Field(strict=True, allow_inf_nan=False)] = 0.0
+    #: The shaft the tachometer sits on: a member of the set, or ``"input"`` (the driven-in
+    #: member) or ``"output"`` (the other turning member); default the reference shaft.
+    tachometer_shaft: TachometerShaft | None = None
+    #: Pulses the tachometer gives per revolution of its shaft (an encoder: e.g. 60).
+    tachometer_pulses_per_revolution: Annotated[int, Field(strict=True, ge=1)] | None = None
 
 
 class TachometerFacts(BaseModel):
@@ -134,8 +162,20 @@ def gear_context(recording: Recording, tables: dict[str, Any] | None = None,
     truth = recording.ground_truth or {}
     tacho = validated(TachometerFacts, truth.get("tachometer") or {},
                       ".".join(p for p in (recording.source, "ground_truth.tachometer") if p))
-    return GearContext(gs, op, sensor.planet1_offset_deg, tacho.member,
-                       tacho.pulses_per_revolution)
+    # What the user declares in [sensor] wins over what the record's metadata says.
+    member = tacho.member
+    if sensor.tachometer_shaft is not None:
+        member = shaft_member(gs, sensor.tachometer_shaft)
+        if member == gs.fixed:
+            raise InputError(f"tachometer_shaft = {sensor.tachometer_shaft!r} is the {member}, "
+                             f"which is held in this set (gearset.fixed = {gs.fixed!r}) and "
+                             "gives no pulses: name the shaft the tachometer is on "
+                             "(\"input\", \"output\" or a turning member)",
+                             ".".join(p for p in (where, "sensor", "tachometer_shaft") if p))
+    ppr = tacho.pulses_per_revolution
+    if sensor.tachometer_pulses_per_revolution is not None:
+        ppr = sensor.tachometer_pulses_per_revolution
+    return GearContext(gs, op, sensor.planet1_offset_deg, member, ppr)
 
 
 @dataclass(frozen=True)
@@ -222,7 +262,8 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
             if orders.held:
                 base_analysis = family_evidence(base_tracked.signal, orders, settings)
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
-    use_phase = base_tracked is not None and \
+    use_phase = base_tracked is not None and context.tachometer_locates_planets and \
+        (baseline_context or context).tachometer_locates_planets and \
         tracked.speed_source == base_tracked.speed_source == "tachometer"
     held = judge_held_members(analysis, base_analysis, use_phase, settings)
     with _naming(recording.source):
@@ -269,6 +310,7 @@ def reference_angle(recording: Recording, context: GearContext,
     """
     gs = context.gearset
     reference = gs.reference_shaft
+    member = context.tachometer_member or reference
     declared = None
     if context.operating is not None:
         declared = abs(getattr(member_speeds(gs, context.operating), f"{reference}_hz"))
@@ -278,11 +320,85 @@ def reference_angle(recording: Recording, context: GearContext,
         t0=recording.start_time_s, hysteresis=settings.tachometer_hysteresis,
         fit_points=settings.speed_fit_points, spike_ratio=settings.pulse_spike_ratio,
         fill_tolerance=settings.pulse_fill_tolerance)
-    member = context.tachometer_member or reference
+    if angle.source == "tachometer":
+        note = check_tachometer_speed(angle.mean_speed_hz, context, settings)
+        if note:
+            angle = angle.with_warning(note)
     if angle.source == "tachometer" and member != reference:
         ratios = gs.speed_ratios()
         angle = angle.scaled(abs(ratios[reference] / ratios[member]))
     return angle
+
+
+def _shaft_words(gearset: GearSet, member: str) -> str:
+    """A member as the user would name its shaft, with the ``[sensor]`` key that says so."""
+    name = "input" if member == gearset.input_member else member
+    return f'the {name} shaft (tachometer_shaft = "{name}")'
+
+
+def check_tachometer_speed(measured_hz: float, context: GearContext,
+                           settings: DiagnosisSettings = DEFAULT_SETTINGS) -> str | None:
+    """The tachometer's speed against the declared one: a note, or a refusal naming what fits.
+
+    The pulses give the speed of the shaft the tachometer sits on (``measured_hz``, rev/s, for
+    the declared ``tachometer_member`` and ``pulses_per_revolution``). With a declared operating
+    point that shaft has a declared speed too (the Willis relations,
+    :func:`~diagnostics.kinematics.member_speeds`). Within ``speed_note_tolerance`` they agree;
+    up to ``tachometer_speed_tolerance`` the tachometer wins with a note; beyond, one of the two
+    facts is wrong and the orders would be too: the diagnosis is refused, with the shafts and
+    pulse counts of the declared set the pulse rate does agree with.
+
+    Returns
+    -------
+    str or None
+        The note, when the two differ by more than ``speed_note_tolerance``.
+
+    Raises
+    ------
+    InputError
+        The two differ by more than ``tachometer_speed_tolerance``.
+    """
+    if context.operating is None:
+        return None
+    gs = context.gearset
+    member = context.tachometer_member or gs.reference_shaft
+    ppr = context.pulses_per_revolution
+    speeds = member_speeds(gs, context.operating)
+    declared = abs(getattr(speeds, f"{member}_hz"))
+    if declared == 0.0:
+        return None                       # a held member is refused when the facts are read
+    off = measured_hz / declared - 1.0
+    if abs(off) <= settings.speed_note_tolerance:
+        return None
+    said = (f"the pulses give {measured_hz:.4g} rev/s for {_shaft_words(gs, member)} at "
+            f"{ppr} pulse(s) per revolution; its declared speed is {declared:.4g} rev/s")
+    if abs(off) <= settings.tachometer_speed_tolerance:
+        return f"{said} ({100 * off:+.2f} %): the tachometer's speed is used"
+    rate = measured_hz * ppr
+    fits = []
+    for other in ("carrier", "sun", "ring", "planet"):
+        v = abs(getattr(speeds, f"{other}_hz"))
+        if v == 0.0:
+            continue
+        k = max(1, round(rate / v))
+        err = abs(rate / (k * v) - 1.0)
+        if err <= settings.tachometer_speed_tolerance and abs(rate / v - k) <= 0.25:
+            fits.append((k != ppr, other != member, err, other, k))
+    # One fact wrong (the shaft or the pulse count) explains more than two wrong together.
+    single = [f for f in fits if not (f[0] and f[1])]
+    ways = []
+    for _, _, _, other, k in sorted(single or fits)[:2]:
+        parts = []
+        if other != member:
+            parts.append(f"the tachometer is on {_shaft_words(gs, other)}")
+        if k != ppr:
+            parts.append(f"it gives {k} pulses per revolution "
+                         f"(tachometer_pulses_per_revolution = {k})")
+        ways.append(" and ".join(parts))
+    hint = ("; they agree if " + ", or if ".join(ways)) if ways else (
+        f"; no shaft of the declared set turns at a whole fraction of the pulse rate "
+        f"{rate:.4g} Hz: check the declared speed ([operating]) and the gear set")
+    raise InputError(f"the tachometer contradicts the declared speed: {said}{hint}")
 
 
 def track_orders(recording: Recording, angle: ShaftAngle, gearset: GearSet,
@@ -393,7 +509,8 @@ def attribute(analysis: FamilyAnalysis, tracked: TrackedRecord, context: GearCon
     The planets' positions are known with a tachometer on a turning carrier: the angle is then
     0 at the pulse, and planet 1 enters the transducer's view ``planet1_offset_deg`` later.
     """
-    planet_known = tracked.speed_source == "tachometer" and analysis.orders.rotating_carrier
+    planet_known = (tracked.speed_source == "tachometer" and analysis.orders.rotating_carrier
+                    and context.tachometer_locates_planets)
     view = PlanetView(context.gearset.planet_angles_rad,
                       context.planet1_offset_deg / 360.0) if planet_known else None
 

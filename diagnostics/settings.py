@@ -190,6 +190,14 @@ class DiagnosisSettings(BaseModel):
     #: The SNR of a change is reported at most this high (a noise-free record's is infinite).
     baseline_snr_cap_db: PositiveFloat = 300.0
 
+    # --- facts checked against the record (diagnostics.diagnosis, diagnostics.orders.mesh_lines)
+    #: A tachometer's speed within this fraction of the declared one agrees with it (speed
+    #: drift and a rounded declaration)...
+    speed_note_tolerance: Fraction01 = 0.005
+    #: ...up to this fraction the tachometer's speed is used with a note; beyond it one of the
+    #: two facts is wrong (the shaft, the pulse count or the speed) and the record is refused.
+    tachometer_speed_tolerance: Fraction01 = 0.05
+
     @model_validator(mode="after")
     def _orderings(self) -> DiagnosisSettings:
         lo, hi = self.tachometer_hysteresis

@@ -1,0 +1,92 @@
+"""The declared facts (tachometer shaft and pulse count, speed, gear set, baseline) checked
+against the record, on records of the independent generator (``bench/independent_generator.py``).
+
+80/30/140 with 4 equally spaced planets, ring fixed, 400 Hz mesh (carrier 2.857 rev/s, input
+8.0 rev/s = (1 + Z_r/Z_s) times the carrier), 30 carrier revolutions at 20 kHz.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from diagnostics.diagnosis import diagnose, gear_context
+from diagnostics.errors import InputError
+from tests.diagnostics.independent_records import independent_record
+
+
+def _tables_without(tables: dict, *keys: str) -> dict:
+    sensor = {k: v for k, v in tables["sensor"].items() if k not in keys}
+    return {**tables, "sensor": sensor}
+
+
+def test_input_tachometer_declared_gives_the_faulty_member():
+    """A pulse on the input shaft turns 1 + Z_r/Z_s = 2.75 times per carrier turn: scaled by
+    that ratio it gives the carrier angle, and the planet's family stands where it should."""
+    rec, tables = independent_record(fault="planet:2", tach="input")
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert [a.source for a in report.attributions] == ["planet"]
+    assert report.record.speed_source == "tachometer"
+
+
+def test_input_tachometer_does_not_name_a_planet():
+    """An input pulse comes back at other carrier angles (2.75 input turns per carrier turn), so
+    it does not say where planet 1 is: no planet may be named from it."""
+    rec, tables = independent_record(fault="planet:2", tach="input")
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert report.attributions[0].planet is None
+
+
+def test_input_tachometer_taken_for_a_carrier_one_is_refused_naming_the_input_shaft():
+    """Read as a carrier pulse, the input pulses give 2.75 times the declared carrier speed: the
+    refusal says the two agree with the tachometer on the input shaft."""
+    rec, tables = independent_record(fault="planet:2", tach="input")
+    tables = _tables_without(tables, "tachometer_shaft")
+    with pytest.raises(InputError, match='tachometer_shaft = "input"') as err:
+        diagnose(rec, gear_context(rec, tables))
+    assert "7.857 rev/s" in err.value.reason and "2.857 rev/s" in err.value.reason
+
+
+def test_sixty_pulse_encoder_declared_is_diagnosed():
+    """60 pulses per carrier turn: the angle is 1/60 revolution per pulse, the speed the declared
+    one, and the sample rate (20 kHz for a 140 mesh order at 2.86 rev/s) is plenty."""
+    rec, tables = independent_record(fault="planet:2", tach="carrier", ppr=60)
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert [a.source for a in report.attributions] == ["planet"]
+    assert abs(report.record.revolutions - 29.0) < 1.0
+
+
+def test_sixty_pulse_encoder_undeclared_names_the_pulse_count_not_the_sample_rate():
+    """Read as one pulse per turn, a 60-pulse encoder gives 60 times the declared speed: the
+    message is about the pulse count (it used to be a sample-rate refusal)."""
+    rec, tables = independent_record(fault="planet:2", tach="carrier", ppr=60)
+    tables = _tables_without(tables, "tachometer_pulses_per_revolution")
+    with pytest.raises(InputError, match="tachometer_pulses_per_revolution = 60") as err:
+        diagnose(rec, gear_context(rec, tables))
+    assert "sample rate" not in err.value.reason
+
+
+def test_tachometer_on_the_held_ring_is_refused_where_it_is_declared():
+    """The held ring does not turn and gives no pulses: a declaration that it does is a mistake
+    in the gear-set file, named by its key."""
+    rec, tables = independent_record(tach="carrier")
+    tables = {**tables, "sensor": {**tables["sensor"], "tachometer_shaft": "ring"}}
+    with pytest.raises(InputError) as err:
+        gear_context(rec, tables, "g.toml")
+    assert err.value.where == "g.toml.sensor.tachometer_shaft"
+
+
+def test_output_names_the_carrier_of_a_ring_fixed_set():
+    """With the ring held the sun drives in and the carrier drives out."""
+    rec, tables = independent_record(tach="carrier")
+    tables = {**tables, "sensor": {**tables["sensor"], "tachometer_shaft": "output"}}
+    assert gear_context(rec, tables).tachometer_member == "carrier"
+
+
+def test_declared_speed_two_percent_off_a_tachometer_is_noted():
+    """2 % between the pulses and the declared speed is within what a rounded declaration gives:
+    the tachometer's speed is used, and the report says by how much the two differ."""
+    rec, tables = independent_record(fault="planet:2", tach="carrier")
+    tables = {**tables, "operating": {"mesh_frequency_hz": 400.0 * 1.02}}
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert any("-1.96 %" in w and "tachometer's speed is used" in w for w in report.warnings)
+    assert [a.source for a in report.attributions] == ["planet"]
