@@ -50,6 +50,7 @@ from diagnostics.attribution.verdicts import AttributionResult, attribute_famili
 from diagnostics.errors import InputError, InsufficientDataError
 from diagnostics.kinematics import GearSet, Member, OperatingPoint, member_speeds
 from diagnostics.orders.indicators import condition_indicators
+from diagnostics.orders.mesh_lines import MeshLineCheck, check_mesh_lines, describe_missing
 from diagnostics.orders.order_spectrum import OrderSpectrum, order_spectrum, required_revolutions
 from diagnostics.orders.order_tracking import AngleSignal, order_track
 from diagnostics.orders.synchronous_average import synchronous_average
@@ -211,6 +212,8 @@ class TrackedRecord:
     signal: AngleSignal
     speed_source: str
     warnings: tuple[str, ...]
+    #: The reference shaft's mean speed over the record (rev/s).
+    mean_speed_hz: float = math.nan
 
 
 # --------------------------------------------------------------------------------------------
@@ -251,6 +254,7 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     orders = MemberOrders.of(context.gearset)
     with _naming(recording.source):
         tracked = analyse_record(recording, context, settings)
+        check_machine(tracked, context.gearset, recording.source, settings)
         warnings = [*tracked.warnings, *check_record_length(tracked, orders, recording.source,
                                                             settings)]
         analysis = family_evidence(tracked.signal, orders, settings)
@@ -259,6 +263,8 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     if baseline is not None:
         with _naming(baseline.source):
             base_tracked = analyse_record(baseline, baseline_context or context, settings)
+            check_machine(base_tracked, (baseline_context or context).gearset,
+                          baseline.source, settings)
             if orders.held:
                 base_analysis = family_evidence(base_tracked.signal, orders, settings)
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
@@ -417,7 +423,8 @@ def track_orders(recording: Recording, angle: ShaftAngle, gearset: GearSet,
     signal = order_track(x, recording.sample_rate_hz, angle, whole_revolutions=True,
                          t0=recording.start_time_s, upsample=settings.tracking_upsample)
     clip = clipping_warning(x, settings)
-    return TrackedRecord(signal, angle.source, (*angle.warnings, *([clip] if clip else [])))
+    return TrackedRecord(signal, angle.source, (*angle.warnings, *([clip] if clip else [])),
+                         angle.mean_speed_hz)
 
 
 def _check_not_constant(x: np.ndarray, source: str | None) -> None:
@@ -457,6 +464,31 @@ def clipping_warning(x: np.ndarray, settings: DiagnosisSettings = DEFAULT_SETTIN
         return (f"the record looks clipped: {100 * at_rail.mean():.2f} % of samples sit at its "
                 f"extremes ({lo:g}, {hi:g} m/s^2); lower the gain or raise the input range")
     return None
+
+
+def check_machine(tracked: TrackedRecord, gearset: GearSet, source: str | None,
+                  settings: DiagnosisSettings = DEFAULT_SETTINGS) -> MeshLineCheck:
+    """Stage 2b: the record shows the declared set's mesh lines, or no fault is attributed.
+
+    (:func:`~diagnostics.orders.mesh_lines.check_mesh_lines`: the lines ``l H_m + k`` the
+    planet-pass windows spread each mesh harmonic over.) Sidebands are only evidence about a
+    machine whose mesh is there: a record of another machine, or one tracked at a wrong speed or
+    with a wrong gear set, holds lines that a fit at the declared orders would read as families.
+
+    Raises
+    ------
+    InsufficientDataError
+        Fewer than ``mesh_min_lines`` expected lines stand ``mesh_line_db`` above the floor:
+        the message lists what the record shows instead (its strongest lines near the mesh
+        frequency and the speed they would mean).
+    """
+    check = check_mesh_lines(tracked.signal, gearset, settings)
+    if not check.passed:
+        speed = tracked.mean_speed_hz
+        if not math.isfinite(speed):
+            speed = float(np.mean(tracked.signal.speed_range_hz))
+        raise InsufficientDataError(describe_missing(check, gearset, speed), source)
+    return check
 
 
 def check_record_length(tracked: TrackedRecord, orders: MemberOrders, source: str | None,

@@ -197,6 +197,22 @@ class DiagnosisSettings(BaseModel):
     #: ...up to this fraction the tachometer's speed is used with a note; beyond it one of the
     #: two facts is wrong (the shaft, the pulse count or the speed) and the record is refused.
     tachometer_speed_tolerance: Fraction01 = 0.05
+    #: An expected mesh line is present when it stands this far above the local floor on its
+    #: order: a Rayleigh noise bin passes 20 dB with probability exp(-100); a mesh line of any
+    #: usable record stands 40-100 dB above it.
+    mesh_line_db: Decibels = 20.0
+    #: ...and the record shows the declared set when this many of its expected lines are
+    #: present: a single line can be a line of another machine at the right place by chance,
+    #: the planet-pass pattern (lines N or 1 orders apart) cannot.
+    mesh_min_lines: PositiveInt = 2
+    #: Expected lines are those with at least this share of the strongest line's amplitude of
+    #: their harmonic (the window's coefficients fall as k^-3 away from the mesh order).
+    mesh_line_min_share: Fraction01 = 0.3
+    #: The floor of a harmonic's expected lines is the median of the off-grid bins within this
+    #: many orders of them.
+    mesh_floor_orders: PositiveFloat = 3.0
+    #: The strongest peaks near the mesh frequency named when the mesh lines are missing.
+    mesh_report_peaks: PositiveInt = 3
 
     @model_validator(mode="after")
     def _orderings(self) -> DiagnosisSettings:

@@ -1,0 +1,294 @@
+"""The mesh lines a declared planetary set must show, and whether a record shows them.
+
+Before any sideband is read as a fault, the record must show the machine it is said to be: a
+fixed sensor on the ring of a turning carrier sees each mesh harmonic ``l H_m`` spread by the
+planet-pass windows (Eq. (16) of [1]) over the carrier orders ``l H_m + k``. Planet ``i``'s
+window ``W(theta_c - psi_i)`` has the Fourier coefficients ``c_k e^{-i k psi_i}``
+(:mod:`diagnostics.planet_pass`), and its mesh with gear ``j`` the phase ``sigma_j Z_j psi_i``
+(``docs/conventions.md``), so the summed mesh line at ``l H_m + k`` has the amplitude
+
+    ``A_j(l, k) = |c_k| |sum_i exp(i psi_i (l sigma_j Z_j - k))|``
+
+(per unit mesh amplitude). With ``N`` equally spaced planets the sum vanishes unless
+``l sigma_j Z_j - k`` is a multiple of ``N``: the McFadden-Smith rule [2], lines only at carrier
+orders that are multiples of ``N``. For a sequentially phased set (``Z_r`` not a multiple of
+``N``) the strongest lines therefore sit next to ``l H_m``, not at it (79/31/141, N = 4: 140,
+144, 136). With the carrier held there is no planet pass: the lines are the ``l H_m`` of the
+input shaft's orders.
+
+:func:`check_mesh_lines` reads the expected lines on the DFT of a whole number of revolutions
+(a line of a whole order sits on a bin) against the local floor, and :func:`refine_speed` finds,
+within a few per cent of a declared speed, the one that puts those lines on their orders.
+
+References
+----------
+.. [1] M. Inalpolat, A. Kahraman, "A dynamic model to predict modulation sidebands of a planetary
+   gear set having manufacturing errors", J. Sound Vib. 329 (2010) 371-393, Eq. (16).
+.. [2] P.D. McFadden, J.D. Smith, "An explanation for the asymmetry of the modulation sidebands
+   about the tooth meshing frequency in epicyclic gear vibration", Proc. IMechE C 199 (1985).
+.. [3] The MathWorks, "rpmtrack: Track and extract RPM profile from vibration signal", Signal
+   Processing Toolbox documentation (a speed from a ridge of an order in a time-frequency map).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from diagnostics.kinematics import GearSet
+from diagnostics.orders.order_tracking import AngleSignal
+from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
+
+
+@dataclass(frozen=True)
+class ExpectedLine:
+    """A mesh line the declared set must show.
+
+    Attributes
+    ----------
+    order : float
+        Order of the reference shaft (``l H_m + k``).
+    harmonic : int
+        ``l``.
+    share : float
+        Its amplitude over the strongest line of its harmonic (the larger of the sun's and the
+        ring's mesh, whose relative strength the record alone decides), in (0, 1].
+    """
+
+    order: float
+    harmonic: int
+    share: float
+
+
+@dataclass(frozen=True)
+class LineReading:
+    """An expected line read on the record: its power over the local floor (dB) and whether
+    the spectrum peaks on its order (a line of another frequency leaking into its bin does not)."""
+
+    line: ExpectedLine
+    snr_db: float
+    on_order: bool
+
+
+@dataclass(frozen=True)
+class MeshLineCheck:
+    """What the record shows of the declared set's mesh lines.
+
+    Attributes
+    ----------
+    readings : tuple of LineReading
+        Every expected line read, strongest first.
+    expected_first : tuple of float
+        The orders expected of the first mesh harmonic.
+    needed : int
+        Lines that must stand ``mesh_line_db`` above the floor, on their order.
+    threshold_db : float
+    strongest : tuple of (float, float)
+        The record's strongest peaks near the first mesh harmonic: (order, dB over the floor).
+    """
+
+    readings: tuple[LineReading, ...]
+    expected_first: tuple[float, ...]
+    needed: int
+    threshold_db: float
+    strongest: tuple[tuple[float, float], ...]
+
+    @property
+    def present(self) -> tuple[LineReading, ...]:
+        """The expected lines that stand above the threshold on their order."""
+        return tuple(r for r in self.readings if r.on_order and r.snr_db >= self.threshold_db)
+
+    @property
+    def passed(self) -> bool:
+        """Whether the record shows the declared set's mesh."""
+        return len(self.present) >= self.needed
+
+
+def expected_mesh_lines(gearset: GearSet, harmonic: int,
+                        settings: DiagnosisSettings = DEFAULT_SETTINGS) -> list[ExpectedLine]:
+    """The lines of mesh harmonic ``l`` a fixed sensor must see, strongest first.
+
+    Parameters
+    ----------
+    gearset : GearSet
+    harmonic : int
+        ``l`` (1, 2, ...).
+    settings : DiagnosisSettings
+        ``mesh_line_min_share`` keeps the lines of at least that share of the strongest;
+        shifts up to :meth:`~diagnostics.settings.DiagnosisSettings.max_shift`.
+
+    Returns
+    -------
+    list of ExpectedLine
+        Orders of the reference shaft. With the carrier held: ``l H_m`` alone.
+    """
+    orders = gearset.reference_orders()
+    centre = harmonic * orders.mesh
+    if gearset.reference_shaft != "carrier":
+        return [ExpectedLine(centre, harmonic, 1.0)]
+    n = gearset.n_planets
+    psi = np.asarray(gearset.planet_angles_rad, dtype=float)
+    shifts = np.arange(-settings.max_shift(n), settings.max_shift(n) + 1)
+    c = np.array([window_coefficient(int(k), n) for k in shifts])
+    signs = gearset.relative_rotation_signs()
+    share = np.zeros(shifts.size)
+    for member, teeth in (("sun", gearset.sun_teeth), ("ring", gearset.ring_teeth)):
+        phase = psi[None, :] * (harmonic * signs[member] * teeth - shifts[:, None])
+        amp = c * np.abs(np.exp(1j * phase).sum(axis=1))
+        if amp.max() > 0:
+            share = np.maximum(share, amp / amp.max())
+    keep = np.flatnonzero(share >= settings.mesh_line_min_share - 1e-12)
+    lines = [ExpectedLine(float(centre + shifts[i]), harmonic, float(share[i])) for i in keep]
+    return sorted(lines, key=lambda e: -e.share)
+
+
+def window_coefficient(k: int, n_planets: int) -> float:
+    """``|c_k|`` of one planet-pass window of width ``2 pi / N`` (per carrier revolution):
+    ``1/(2N)`` at 0, ``1/(4N)`` at ``+/-N``, else ``N^2 |sin(pi k/N)| / (2 pi |k| |k^2 - N^2|)``
+    (:mod:`diagnostics.planet_pass`)."""
+    n = n_planets
+    if k == 0:
+        return 1.0 / (2 * n)
+    if abs(k) == n:
+        return 1.0 / (4 * n)
+    return n * n * abs(math.sin(math.pi * k / n)) / (2 * math.pi * abs(k) * abs(k * k - n * n))
+
+
+def _other_shaft_orders(gearset: GearSet) -> list[tuple[float, int]]:
+    """Speeds of the turning central shafts other than the reference one, in reference orders,
+    with the harmonics below which their lines are their own (run-out, unbalance), never
+    evidence of a mesh: below the gear's tooth count (at it, a shaft's harmonic is the mesh of
+    a held carrier). The planets turn on the carrier, not on a shaft of the housing."""
+    ratios = gearset.speed_ratios()
+    ref = abs(ratios[gearset.reference_shaft])
+    teeth = {"sun": gearset.sun_teeth, "ring": gearset.ring_teeth,
+             "carrier": gearset.sun_teeth + gearset.ring_teeth}
+    return [(abs(ratios[m]) / ref, teeth[m]) for m in ("sun", "ring", "carrier")
+            if m != gearset.reference_shaft and ratios[m] != 0.0]
+
+
+def check_mesh_lines(signal: AngleSignal, gearset: GearSet,
+                     settings: DiagnosisSettings = DEFAULT_SETTINGS) -> MeshLineCheck:
+    """Read the declared set's mesh lines on an order-tracked record.
+
+    Each expected line (:func:`expected_mesh_lines`, harmonics ``l = 1 ..
+    max_mesh_harmonics`` below the angle grid's usable order) is read on the DFT of the whole
+    revolutions, where a whole order sits on a bin, against the floor of its harmonic's band
+    (the median power of the off-grid bins within ``mesh_floor_orders`` of the band, over
+    ``ln 2``: the mean of an exponential). A line counts when it stands ``mesh_line_db`` above
+    that floor and the spectrum peaks on its order (its power at the bin exceeds that a quarter
+    of a bin to either side: a line of another frequency leaks into a bin but peaks beside
+    it). Orders on which a harmonic of another turning shaft falls (within half a bin) are not
+    read: a shaft line is not a mesh line.
+
+    Returns
+    -------
+    MeshLineCheck
+        ``needed`` is ``mesh_min_lines``, or the count of expected lines when fewer. With the
+        carrier held nothing is needed (``needed = 0``): the planets' meshes then reach a fixed
+        sensor with weights of their fixed paths, which can cancel every harmonic below ``N``
+        (equal paths and ``Z_r`` not a multiple of ``N``), so a missing line is no contradiction.
+    """
+    if gearset.reference_shaft != "carrier":
+        return MeshLineCheck((), (), 0, settings.mesh_line_db, ())
+    x = np.asarray(signal.signal, dtype=float)
+    p = signal.samples_per_rev
+    r = int(round(signal.revolutions))
+    x = x[: r * p] - float(np.mean(x[: r * p]))
+    spec = np.fft.rfft(x)
+    power = np.abs(spec) ** 2
+    shafts = _other_shaft_orders(gearset)
+    top_order = signal.max_order - settings.harmonic_headroom_orders
+    readings: list[LineReading] = []
+    strongest: tuple[tuple[float, float], ...] = ()
+    expected_first: tuple[float, ...] = ()
+    for ell in range(1, settings.max_mesh_harmonics + 1):
+        lines = expected_mesh_lines(gearset, ell, settings)
+        lo = min(e.order for e in lines) - settings.mesh_floor_orders
+        hi = max(e.order for e in lines) + settings.mesh_floor_orders
+        if hi > top_order or lo <= 0:
+            break
+        b_lo, b_hi = int(math.floor(lo * r)), int(math.ceil(hi * r))
+        band = np.arange(b_lo, b_hi + 1)
+        off_grid = band[band % r != 0] if r > 1 else band
+        floor = float(np.median(power[off_grid])) / math.log(2.0)
+        if ell == 1:
+            expected_first = tuple(sorted(e.order for e in lines))
+            strongest = _strongest_peaks(power, band, r, floor, settings.mesh_report_peaks)
+        for e in lines:
+            if any(_near_harmonic(e.order, q, below, r) for q, below in shafts):
+                continue
+            b = int(round(e.order * r))
+            snr = 10.0 * math.log10(max(power[b], 1e-300) / floor) if floor > 0 else math.inf
+            side = max(_dft_power(x, (b + d) / (r * p)) for d in (-0.25, 0.25))
+            readings.append(LineReading(e, snr, bool(power[b] >= side)))
+    needed = min(settings.mesh_min_lines, max(len(expected_first), 1))
+    readings.sort(key=lambda rd: -rd.snr_db)
+    return MeshLineCheck(tuple(readings), expected_first, needed, settings.mesh_line_db,
+                         strongest)
+
+
+def _near_harmonic(order: float, shaft_order: float, below: int, revolutions: int) -> bool:
+    """Whether a harmonic ``j < below`` of a shaft turning ``shaft_order`` times per reference
+    revolution falls within half a bin of ``order``."""
+    j = round(order / shaft_order)
+    return 1 <= j < below and abs(j * shaft_order - order) * revolutions < 0.5
+
+
+def _dft_power(x: np.ndarray, cycles_per_sample: float) -> float:
+    """``|sum_n x_n exp(-2 pi i f n)|^2`` at any frequency (cycles per sample)."""
+    n = np.arange(x.size)
+    return float(np.abs(np.dot(x, np.exp(-2j * math.pi * cycles_per_sample * n))) ** 2)
+
+
+def _strongest_peaks(power: np.ndarray, band: np.ndarray, r: int, floor: float,
+                     count: int) -> tuple[tuple[float, float], ...]:
+    """The ``count`` strongest local maxima of ``power`` in ``band``: (order, dB over floor)."""
+    seg = power[band]
+    peaks = [i for i in range(1, seg.size - 1) if seg[i] >= seg[i - 1] and seg[i] >= seg[i + 1]]
+    peaks.sort(key=lambda i: -seg[i])
+    kept: list[int] = []
+    for i in peaks:                    # one line's split top is one peak
+        if all(abs(i - j) > r / 4 for j in kept):
+            kept.append(i)
+    return tuple((float(band[i] / r), 10.0 * math.log10(seg[i] / floor))
+                 for i in kept[:count] if floor > 0)
+
+
+def describe_missing(check: MeshLineCheck, gearset: GearSet, speed_hz: float) -> str:
+    """Why a record is refused: the expected lines not found, and what it shows instead.
+
+    Parameters
+    ----------
+    check : MeshLineCheck
+    gearset : GearSet
+    speed_hz : float
+        The reference shaft's mean speed the record was tracked with (rev/s).
+    """
+    o = gearset.reference_orders()
+    ref = gearset.reference_shaft
+    first = check.expected_first
+    best = check.readings[0] if check.readings else None
+    said = (f"no mesh line of the declared {gearset.sun_teeth}/{gearset.planet_teeth}/"
+            f"{gearset.ring_teeth} set with {gearset.n_planets} planets stands above the noise: "
+            f"at {speed_hz:.4g} rev/s of the {ref} (mesh order {o.mesh:g}, "
+            f"{o.mesh * speed_hz:.1f} Hz) it must show lines at orders "
+            f"{', '.join(f'{v:g}' for v in first)}")
+    if best is not None:
+        said += (f"; the strongest expected line read, order {best.line.order:g} (mesh "
+                 f"harmonic {best.line.harmonic}), is "
+                 f"{best.snr_db:.1f} dB over the local floor"
+                 f"{'' if best.on_order else ' and peaks beside its order'}")
+    said += (f" (the mesh needs {check.needed} line(s) {check.threshold_db:g} dB over it, on "
+             "their orders)")
+    if check.strongest:
+        peaks = ", ".join(f"{order * speed_hz:.1f} Hz ({db:.0f} dB)"
+                          for order, db in check.strongest)
+        f0 = check.strongest[0][0] * speed_hz
+        said += (f". The record's strongest lines near the mesh frequency are at {peaks}; the "
+                 f"mesh order {o.mesh:g} at {f0:.1f} Hz would mean {f0 / o.mesh:.4g} rev/s of "
+                 f"the {ref}")
+    return (said + ": check the gear set, the declared speed and where the sensor is; no fault "
+            "is attributed")
