@@ -31,7 +31,7 @@ import functools
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -50,11 +50,21 @@ from diagnostics.attribution.verdicts import AttributionResult, attribute_famili
 from diagnostics.errors import InputError, InsufficientDataError
 from diagnostics.kinematics import GearSet, Member, OperatingPoint, member_speeds
 from diagnostics.orders.indicators import condition_indicators
-from diagnostics.orders.mesh_lines import MeshLineCheck, check_mesh_lines, describe_missing
+from diagnostics.orders.mesh_lines import (
+    MeshLineCheck,
+    angle_from_mesh_ridge,
+    check_mesh_lines,
+    describe_missing,
+    speed_from_mesh_lines,
+)
 from diagnostics.orders.order_spectrum import OrderSpectrum, order_spectrum, required_revolutions
 from diagnostics.orders.order_tracking import AngleSignal, order_track
 from diagnostics.orders.synchronous_average import synchronous_average
-from diagnostics.orders.tachometer import ShaftAngle, resolve_shaft_angle
+from diagnostics.orders.tachometer import (
+    ShaftAngle,
+    angle_from_declared_speed,
+    resolve_shaft_angle,
+)
 from diagnostics.recordings.recording import Recording
 from diagnostics.report import Attribution, DiagnosisReport, OrdersUsed, RecordSummary
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
@@ -214,6 +224,9 @@ class TrackedRecord:
     warnings: tuple[str, ...]
     #: The reference shaft's mean speed over the record (rev/s).
     mean_speed_hz: float = math.nan
+    #: How the speed was obtained: "tachometer", "declared", "refined from the mesh lines",
+    #: "tracked from the mesh line of order ...".
+    speed_method: str = ""
 
 
 # --------------------------------------------------------------------------------------------
@@ -254,7 +267,7 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     orders = MemberOrders.of(context.gearset)
     with _naming(recording.source):
         tracked = analyse_record(recording, context, settings)
-        check_machine(tracked, context.gearset, recording.source, settings)
+        check_machine(tracked, context.gearset, recording.source, settings, recording)
         warnings = [*tracked.warnings, *check_record_length(tracked, orders, recording.source,
                                                             settings)]
         analysis = family_evidence(tracked.signal, orders, settings)
@@ -264,7 +277,7 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
         with _naming(baseline.source):
             base_tracked = analyse_record(baseline, baseline_context or context, settings)
             check_machine(base_tracked, (baseline_context or context).gearset,
-                          baseline.source, settings)
+                          baseline.source, settings, baseline)
             if orders.held:
                 base_analysis = family_evidence(base_tracked.signal, orders, settings)
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
@@ -330,10 +343,57 @@ def reference_angle(recording: Recording, context: GearContext,
         note = check_tachometer_speed(angle.mean_speed_hz, context, settings)
         if note:
             angle = angle.with_warning(note)
+    elif declared is not None and settings.speed_search_fraction > 0:
+        angle = speed_from_the_mesh(recording, gs, declared, angle, settings)
     if angle.source == "tachometer" and member != reference:
         ratios = gs.speed_ratios()
         angle = angle.scaled(abs(ratios[reference] / ratios[member]))
     return angle
+
+
+def speed_from_the_mesh(recording: Recording, gearset: GearSet, declared_hz: float,
+                        angle: ShaftAngle,
+                        settings: DiagnosisSettings = DEFAULT_SETTINGS) -> ShaftAngle:
+    """Stage 1b, without a tachometer: the declared speed refined, and tracked, from the mesh.
+
+    A declared speed is rarely exact (a nameplate, a rounded reading) and never quite constant;
+    at order 140 a 0.1 % error moves the mesh line a bin in 7 revolutions. The constant speed
+    within ``speed_search_fraction`` of the declared one that puts the expected mesh lines on
+    the record's lines is found frame by frame and the angle followed along the strongest
+    line's ridge (:func:`~diagnostics.orders.mesh_lines.angle_from_mesh_ridge`, as MATLAB's
+    ``rpmtrack``), which holds a drift of the speed; or, when the record is too short for that,
+    over the whole record (:func:`~diagnostics.orders.mesh_lines.speed_from_mesh_lines`).
+    When the lines are not found the declared speed stays (the mesh-line check then says what
+    the record shows).
+
+    Returns
+    -------
+    ShaftAngle
+        ``source = "declared"`` (no tachometer); ``method`` says how the speed was obtained and
+        a warning gives a correction of more than ``speed_note_tolerance``.
+    """
+    x, fs = recording.acceleration_m_s2, recording.sample_rate_hz
+    refined = angle_from_mesh_ridge(x, fs, recording.start_time_s, gearset, declared_hz,
+                                    settings.speed_search_fraction, settings)
+    if refined is None:
+        found = speed_from_mesh_lines(x, fs, gearset, declared_hz,
+                                      settings.speed_search_fraction, settings)
+        if found.speed_hz is None:
+            return replace(angle, method="declared")
+        refined = replace(angle_from_declared_speed(found.speed_hz, recording.n_samples, fs,
+                                                    recording.start_time_s),
+                          method="refined from the mesh lines")
+    refined = replace(refined, warnings=angle.warnings)
+    mean = refined.mean_speed_hz
+    off = mean / declared_hz - 1.0
+    if abs(off) > settings.speed_note_tolerance:
+        lo, hi = refined.speed_range_hz
+        refined = refined.with_warning(
+            f"the declared speed of the {gearset.reference_shaft}, {declared_hz:.5g} rev/s, was "
+            f"corrected to {mean:.5g} rev/s ({100 * off:+.2f} %; {lo:.5g} to {hi:.5g} rev/s "
+            f"over the record), {refined.method}: it puts the declared set's mesh lines on "
+            "the record's")
+    return refined
 
 
 def _shaft_words(gearset: GearSet, member: str) -> str:
@@ -424,7 +484,7 @@ def track_orders(recording: Recording, angle: ShaftAngle, gearset: GearSet,
                          t0=recording.start_time_s, upsample=settings.tracking_upsample)
     clip = clipping_warning(x, settings)
     return TrackedRecord(signal, angle.source, (*angle.warnings, *([clip] if clip else [])),
-                         angle.mean_speed_hz)
+                         angle.mean_speed_hz, angle.method or angle.source)
 
 
 def _check_not_constant(x: np.ndarray, source: str | None) -> None:
@@ -467,7 +527,8 @@ def clipping_warning(x: np.ndarray, settings: DiagnosisSettings = DEFAULT_SETTIN
 
 
 def check_machine(tracked: TrackedRecord, gearset: GearSet, source: str | None,
-                  settings: DiagnosisSettings = DEFAULT_SETTINGS) -> MeshLineCheck:
+                  settings: DiagnosisSettings = DEFAULT_SETTINGS,
+                  recording: Recording | None = None) -> MeshLineCheck:
     """Stage 2b: the record shows the declared set's mesh lines, or no fault is attributed.
 
     (:func:`~diagnostics.orders.mesh_lines.check_mesh_lines`: the lines ``l H_m + k`` the
@@ -480,15 +541,30 @@ def check_machine(tracked: TrackedRecord, gearset: GearSet, source: str | None,
     InsufficientDataError
         Fewer than ``mesh_min_lines`` expected lines stand ``mesh_line_db`` above the floor:
         the message lists what the record shows instead (its strongest lines near the mesh
-        frequency and the speed they would mean).
+        frequency and the speed they would mean) and, without a tachometer, the speed within
+        ``speed_hint_fraction`` of the one used at which the declared set's pattern of mesh
+        lines is on the record's lines, if there is one (``recording`` given).
     """
     check = check_mesh_lines(tracked.signal, gearset, settings)
-    if not check.passed:
-        speed = tracked.mean_speed_hz
-        if not math.isfinite(speed):
-            speed = float(np.mean(tracked.signal.speed_range_hz))
-        raise InsufficientDataError(describe_missing(check, gearset, speed), source)
-    return check
+    if check.passed:
+        return check
+    speed = tracked.mean_speed_hz
+    if not math.isfinite(speed):
+        speed = float(np.mean(tracked.signal.speed_range_hz))
+    message = describe_missing(check, gearset, speed)
+    if recording is not None and tracked.speed_source == "declared":
+        wide = speed_from_mesh_lines(recording.acceleration_m_s2, recording.sample_rate_hz,
+                                     gearset, speed, settings.speed_hint_fraction, settings)
+        if wide.speed_hz is not None:
+            mesh_hz = gearset.reference_orders().mesh * wide.speed_hz
+            levels = ", ".join(f"{v:.0f}" for v in wide.line_snr_db)
+            message += (f". The declared set's pattern of mesh lines fits lines of the record at "
+                        f"{wide.speed_hz:.5g} rev/s of the {gearset.reference_shaft} "
+                        f"({wide.speed_hz / speed:.4g} times the speed used; {levels} dB over "
+                        f"the floor): if the machine is this set at that speed, declare it "
+                        f"(operating.mesh_frequency_hz = {mesh_hz:.6g}); lines of another "
+                        "machine can fit it by chance")
+    raise InsufficientDataError(message, source)
 
 
 def check_record_length(tracked: TrackedRecord, orders: MemberOrders, source: str | None,
@@ -583,6 +659,9 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
                              duration_s=recording.duration_s,
                              carrier_revolutions=revs if rotating else 0.0,
                              speed_source=tracked.speed_source,
+                             speed_hz=round(tracked.mean_speed_hz, 6)
+                             if math.isfinite(tracked.mean_speed_hz) else None,
+                             speed_method=tracked.speed_method or tracked.speed_source,
                              reference_shaft=analysis.orders.reference_shaft, revolutions=revs,
                              source=recording.source),
         orders=OrdersUsed(mesh=o.mesh, sun=o.sun, ring=o.ring, planet=o.planet,

@@ -27,6 +27,11 @@ class RecordSummary(BaseModel):
     #: when the carrier is held: this is then the input shaft's).
     revolutions: float
     source: str | None = None
+    #: Mean speed of the reference shaft the orders were computed with (rev/s)...
+    speed_hz: float | None = None
+    #: ...and how it was obtained: "tachometer", "declared", "refined from the mesh lines"
+    #: or "tracked from the mesh line of order H" (no tachometer: speed_source is "declared").
+    speed_method: str | None = None
 
 
 class OrdersUsed(BaseModel):

@@ -213,6 +213,12 @@ class DiagnosisSettings(BaseModel):
     mesh_floor_orders: PositiveFloat = 3.0
     #: The strongest peaks near the mesh frequency named when the mesh lines are missing.
     mesh_report_peaks: PositiveInt = 3
+    #: Without a tachometer the declared speed is refined within this fraction (0 turns the
+    #: refinement and the ridge tracking off): a nameplate or rounded speed is within 3 %.
+    speed_search_fraction: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    #: A record refused for missing mesh lines, without a tachometer, is searched this far
+    #: around the speed used for the speed at which they would be there (named in the message).
+    speed_hint_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6
 
     @model_validator(mode="after")
     def _orderings(self) -> DiagnosisSettings:

@@ -39,6 +39,7 @@ import numpy as np
 
 from diagnostics.kinematics import GearSet
 from diagnostics.orders.order_tracking import AngleSignal
+from diagnostics.orders.tachometer import ShaftAngle
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 
 
@@ -292,3 +293,206 @@ def describe_missing(check: MeshLineCheck, gearset: GearSet, speed_hz: float) ->
                  f"the {ref}")
     return (said + ": check the gear set, the declared speed and where the sensor is; no fault "
             "is attributed")
+
+
+# --------------------------------------------------------------------------------------------
+# the speed from the mesh lines (no tachometer)
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SpeedFromMesh:
+    """The reference shaft's speed read from the record's mesh lines.
+
+    Attributes
+    ----------
+    speed_hz : float or None
+        The speed (rev/s) that puts the expected lines on their orders, None when no speed in
+        the range searched puts ``mesh_min_lines`` of them ``mesh_line_db`` above the floor.
+    declared_hz : float
+        The speed the search started from (rev/s).
+    line_snr_db : tuple of float
+        The expected lines' power over the floor at ``speed_hz`` (dB), strongest first.
+    """
+
+    speed_hz: float | None
+    declared_hz: float
+    line_snr_db: tuple[float, ...]
+
+    @property
+    def correction(self) -> float:
+        """``speed_hz / declared_hz - 1`` (0 when nothing was found)."""
+        return 0.0 if self.speed_hz is None else self.speed_hz / self.declared_hz - 1.0
+
+
+def speed_from_mesh_lines(x: np.ndarray, fs: float, gearset: GearSet, declared_hz: float,
+                          search_fraction: float,
+                          settings: DiagnosisSettings = DEFAULT_SETTINGS) -> SpeedFromMesh:
+    """The constant speed, within ``search_fraction`` of the declared one, that puts the first
+    mesh harmonic's expected lines (:func:`expected_mesh_lines`) on the record's lines.
+
+    The Hann power spectrum of the time record (zero-padded four times) is read at
+    ``o v`` for every expected order ``o`` and trial speed ``v``, in steps that move the highest
+    line a quarter of a bin. The speed kept matches the expected pattern best (the lines' dB
+    over the band's floor, the median over ``ln 2``, weighted by their shares), and is kept
+    only when ``mesh_min_lines`` lines stand ``mesh_line_db`` over that floor there: a single
+    strong line of another machine can be put on any order by some speed, two lines of the
+    planet-pass pattern cannot.
+
+    Parameters
+    ----------
+    x : ndarray
+        Acceleration samples (any unit), uniformly sampled at ``fs`` (Hz).
+    gearset : GearSet
+    declared_hz : float
+        Declared reference-shaft speed (rev/s).
+    search_fraction : float
+        Relative half width of the range searched (0.03: +/- 3 %).
+
+    Returns
+    -------
+    SpeedFromMesh
+    """
+    lines = expected_mesh_lines(gearset, 1, settings)
+    orders = np.array([e.order for e in lines])
+    if orders.size < 2 and gearset.reference_shaft == "carrier":
+        return SpeedFromMesh(None, declared_hz, ())
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    nfft = 1 << int(math.ceil(math.log2(4 * n)))
+    power = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(n), nfft)) ** 2
+    scan = _pattern_scan(power, fs / nfft, orders, np.array([e.share for e in lines]),
+                         declared_hz, search_fraction, fs / n, settings.mesh_floor_orders)
+    if scan is None:
+        return SpeedFromMesh(None, declared_hz, ())
+    ranked = np.sort(scan[1])[::-1]
+    needed = min(settings.mesh_min_lines, orders.size)
+    top = tuple(float(v) for v in ranked)
+    if ranked[needed - 1] < settings.mesh_line_db:
+        return SpeedFromMesh(None, declared_hz, top)
+    return SpeedFromMesh(scan[0] * declared_hz, declared_hz, top)
+
+
+def _pattern_scan(power: np.ndarray, df: float, orders: np.ndarray, shares: np.ndarray,
+                  speed_hz: float, search_fraction: float, bin_hz: float, floor_orders: float
+                  ) -> tuple[float, np.ndarray] | None:
+    """The speed scale in ``1 +/- search_fraction`` whose lines ``orders * speed * scale`` best
+    match the expected pattern in ``power``, with every line's dB over the floor there; None
+    when the band leaves the spectrum.
+
+    The match is the sum of the lines' dB over the band's floor (from 0 dB), weighted by their
+    expected shares: an equally spaced set's pattern repeats every ``N`` orders, and the
+    speeds ``N / H_m`` apart (2.9 % for 80/30/140) that put it on its own neighbours are told
+    apart by which line is strongest."""
+    lo_hz = (orders.min() - floor_orders) * speed_hz * (1 - search_fraction)
+    hi_hz = (orders.max() + floor_orders) * speed_hz * (1 + search_fraction)
+    if hi_hz >= df * (power.size - 1) or lo_hz <= 0:
+        return None
+    floor = float(np.median(power[int(lo_hz / df): int(hi_hz / df) + 1])) / math.log(2.0)
+    if not floor > 0:
+        return None
+    step = 0.25 * bin_hz / (orders.max() * speed_hz)
+    scales = np.arange(1 - search_fraction, 1 + search_fraction + step / 2, step)
+    idx = np.rint(np.outer(scales * speed_hz, orders) / df).astype(int)
+    half = max(1, int(round(0.25 * bin_hz / df)))
+    at = np.max(np.stack([power[np.clip(idx + d, 0, power.size - 1)]
+                          for d in range(-half, half + 1)]), axis=0)
+    snr = 10.0 * np.log10(np.maximum(at, 1e-300) / floor)
+    score = np.maximum(snr, 0.0) @ shares
+    best = int(np.argmax(score))
+    return float(scales[best]), snr[best]
+
+
+def angle_from_mesh_ridge(x: np.ndarray, fs: float, t0: float, gearset: GearSet,
+                          speed_hz: float, search_fraction: float = 0.03,
+                          settings: DiagnosisSettings = DEFAULT_SETTINGS) -> ShaftAngle | None:
+    """The reference shaft's angle from the ridge of its mesh lines, as ``rpmtrack`` [3].
+
+    1. *Ridge.* Short-time spectra (Hann frames of four revolutions at the declared speed, half
+       overlapping) each get the speed within ``search_fraction`` of ``speed_hz`` that puts the
+       first mesh harmonic's expected pattern on its peaks (as :func:`speed_from_mesh_lines`:
+       the planet-pass pattern, not one line, fixes the speed). Frames whose second line
+       stands less than ``mesh_line_db - 10`` dB over their floor are dropped, and those more
+       than a third of an order (at the highest expected line) from a straight-line fit of
+       the others (twice); a quadratic of the rest versus time (weighted by the lines' power)
+       is the first speed profile.
+    2. *Phase.* The record is demodulated along the strongest line's profile, low-passed to a
+       sixth of an order (fault sidebands and the other planet-pass lines, a quarter of an order
+       or more away, are removed), and the unwrapped phase left, away from the filter's edges,
+       is fitted with a cubic in time: the line's phase is ``2 pi o theta(t)``, so the angle.
+
+    Returns
+    -------
+    ShaftAngle or None
+        ``source = "declared"`` (no tachometer; the angle is 0 at the first sample), ``method``
+        naming the line; None when fewer than eight frames fit in the record, fewer than 60 %
+        of them show the lines, or the phase fit fails.
+    """
+    lines = expected_mesh_lines(gearset, 1, settings)
+    orders = np.array([e.order for e in lines])
+    shares = np.array([e.share for e in lines])
+    x = np.asarray(x, dtype=float) - float(np.mean(x))
+    n = x.size
+    t = np.arange(n) / fs
+    frame = int(round(4.0 / speed_hz * fs))
+    hop = max(1, frame // 2)
+    starts = np.arange(0, n - frame + 1, hop)
+    if starts.size < 8:
+        return None
+    win = np.hanning(frame)
+    nfft = 1 << int(math.ceil(math.log2(4 * frame)))
+    df = fs / nfft
+    scale = np.full(starts.size, np.nan)
+    strength = np.zeros((starts.size, orders.size))
+    for j, s0 in enumerate(starts):
+        power = np.abs(np.fft.rfft(x[s0:s0 + frame] * win, nfft)) ** 2
+        scan = _pattern_scan(power, df, orders, shares, speed_hz, search_fraction, fs / frame,
+                             settings.mesh_floor_orders)
+        if scan is None:
+            return None
+        second = np.sort(scan[1])[-2] if orders.size > 1 else scan[1][0]
+        if second >= settings.mesh_line_db - 10.0:
+            scale[j] = scan[0]
+            strength[j] = 10.0 ** (scan[1] / 10.0)
+    good = np.isfinite(scale)
+    if good.sum() < 0.6 * starts.size:
+        return None
+    centres = (starts + frame / 2) / fs
+    for _ in range(2):                  # a frame on a neighbour of the pattern is an outlier
+        trend = np.polyval(np.polyfit(centres[good], scale[good], 1), centres)
+        good &= np.abs(np.where(good, scale, np.inf) - trend) * orders.max() <= 1.0 / 3.0
+        if good.sum() < 0.6 * starts.size:
+            return None
+    line = int(np.argmax(strength[good].sum(axis=0)))
+    order = float(orders[line])
+    w = np.sqrt(strength[good, line] / strength[good, line].max())
+    coef = np.polyfit(centres[good], order * speed_hz * scale[good], 2, w=w)
+    phase0 = 2 * np.pi * np.polyint(coef)                           # rad, polynomial in t
+    z = x * np.exp(-1j * np.polyval(phase0, t))
+    band = speed_hz / 6.0
+    zf = np.fft.fft(z)
+    zf[np.abs(np.fft.fftfreq(n, 1.0 / fs)) > band] = 0.0
+    zb = np.fft.ifft(zf)
+    edge = int(round(0.5 / band * fs))
+    if n <= 3 * edge:
+        return None
+    keep = slice(edge, n - edge)
+    psi = np.unwrap(np.angle(zb[keep]))
+    amp = np.abs(zb[keep])
+    fit = np.polyfit(t[keep], psi, 3, w=amp / amp.max())
+    total_rev = np.polyadd(phase0, fit) / (2 * np.pi * order)      # angle, rev, in t
+    speed_poly = np.polyder(total_rev)
+    origin = float(np.polyval(total_rev, 0.0))
+    v = np.polyval(speed_poly, t)
+    if not np.all(v > 0):
+        return None
+
+    def angle(tq: np.ndarray) -> np.ndarray:
+        return np.polyval(total_rev, np.atleast_1d(tq) - t0) - origin
+
+    def speed(tq: np.ndarray) -> np.ndarray:
+        return np.polyval(speed_poly, np.atleast_1d(tq) - t0)
+
+    return ShaftAngle(source="declared", t_start_s=float(t0), t_end_s=float(t0 + (n - 1) / fs),
+                      pulse_times_s=None, pulses_per_revolution=1, n_rejected=0, n_filled=0,
+                      state_levels=None, _angle=angle, _speed=speed,
+                      _speed_range=(float(v.min()), float(v.max())),
+                      method=f"tracked from the mesh line of order {order:g}")

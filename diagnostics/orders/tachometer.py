@@ -99,6 +99,9 @@ class ShaftAngle:
         Low and high state levels of the tachometer channel (V).
     warnings : tuple of str
         Irregularities that did not stop the analysis.
+    method : str or None
+        How the speed was obtained when ``source`` does not say it all (e.g. ``"refined from
+        the mesh lines"``); None: as ``source`` says.
     """
 
     source: SpeedSource
@@ -113,6 +116,7 @@ class ShaftAngle:
     _speed: Callable[[np.ndarray], np.ndarray] = field(repr=False)
     _speed_range: tuple[float, float] = field(repr=False)
     warnings: tuple[str, ...] = ()
+    method: str | None = None
 
     def angle_rev(self, t: np.ndarray | float) -> np.ndarray:
         """Shaft angle (revolutions) at times ``t`` (s); 0 at the first pulse (or at ``t = t0``)."""

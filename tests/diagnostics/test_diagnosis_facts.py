@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from diagnostics.diagnosis import diagnose, gear_context
-from diagnostics.errors import InputError
+from diagnostics.errors import InputError, InsufficientDataError
 from tests.diagnostics.independent_records import independent_record
 
 
@@ -90,3 +90,51 @@ def test_declared_speed_two_percent_off_a_tachometer_is_noted():
     report = diagnose(rec, gear_context(rec, tables)).report
     assert any("-1.96 %" in w and "tachometer's speed is used" in w for w in report.warnings)
     assert [a.source for a in report.attributions] == ["planet"]
+
+
+# --- the speed without a tachometer ---------------------------------------------------------
+def test_declared_speed_two_and_a_half_percent_off_is_corrected_from_the_mesh_lines():
+    """Declared 2.5 % fast, the orders would put the planet's family 3.5 orders off; the mesh
+    lines 136/140/144 (80/30/140 in phase) fix the speed, the fault is found, and the report
+    says what was corrected (2.857 rev/s from 2.929: -2.44 %)."""
+    rec, tables = independent_record(fault="planet:2", tach=None, declared_mesh_hz=410.0)
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert [a.source for a in report.attributions] == ["planet"]
+    assert report.record.speed_source == "declared"
+    assert report.record.speed_hz == pytest.approx(400.0 / 140.0, rel=1e-4)
+    assert any("corrected to 2.8571 rev/s (-2.44 %" in w for w in report.warnings)
+
+
+def test_declared_speed_half_again_too_high_is_refused_with_the_speed_the_record_shows():
+    """50 % off is no rounding: no mesh line is where the declared speed puts them, so nothing
+    is attributed (it used to crash in the energy detector), and the refusal names the speed at
+    which the set's lines do stand (the record's 400 Hz mesh)."""
+    rec, tables = independent_record(fault="planet:2", tach=None, declared_mesh_hz=600.0)
+    with pytest.raises(InsufficientDataError, match="no mesh line") as err:
+        diagnose(rec, gear_context(rec, tables))
+    assert "mesh_frequency_hz = 400" in err.value.reason
+
+
+def test_a_one_percent_drift_is_tracked_from_the_mesh_line():
+    """1 % of linear drift sweeps the 400 Hz mesh line over 4 Hz (40 bins of a 10 s record):
+    tracked from the ridge of that line, the planet's family is whole again."""
+    rec, tables = independent_record(fault="planet:2", tach=None, drift=0.01)
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert [a.source for a in report.attributions] == ["planet"]
+    assert report.record.speed_method.startswith("tracked from the mesh line")
+
+
+def test_a_healthy_record_with_drift_stays_healthy():
+    """The drift smears the grid lines of a constant-speed tracking into false sidebands; the
+    tracked angle keeps them on their whole orders."""
+    rec, tables = independent_record(fault="healthy", tach=None, drift=0.01, snr_db=10.0)
+    assert diagnose(rec, gear_context(rec, tables)).report.attributions == ()
+
+
+def test_a_small_drift_no_longer_hides_a_sun_run_out():
+    """The issue's reproducer: 48/30/108, 6 planets, 22 revolutions, 0.2 % drift: taken as a
+    constant speed the sun's family (23 dB) was lost; tracked, it is found."""
+    rec, tables = independent_record((48, 30, 108), 6, fault="sun", tach=None, revs=22,
+                                     drift=0.002, snr_db=24.0, mesh_hz=600.0)
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert [a.source for a in report.attributions] == ["sun"]
