@@ -258,10 +258,14 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     Raises
     ------
     InsufficientDataError
-        A constant record, too coarse a sample rate, or a record far too short for the order
-        resolution; the message names the record's source.
+        A constant record, too coarse a sample rate, a record far too short for the order
+        resolution, or one that does not show the declared set's mesh lines
+        (:func:`check_machine`); the message names the record's source.
     InputError
-        No speed information, or a record the analysis cannot use (named by its source).
+        No speed information, or a record the analysis cannot use (named by its source); a
+        tachometer or a measured speed that contradicts the declared facts
+        (:func:`check_tachometer_speed`, :func:`check_mesh_order`); a baseline of another
+        gear set, speed or gearbox (named by the baseline's source).
     """
     settings = DEFAULT_SETTINGS if settings is None else settings
     orders = MemberOrders.of(context.gearset)
@@ -274,10 +278,19 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
         found = attribute(analysis, tracked, context, settings)
     base_tracked, base_analysis = None, None
     if baseline is not None:
+        base_context = baseline_context or context
+        check_same_gearbox(context, base_context, baseline.source)
         with _naming(baseline.source):
-            base_tracked = analyse_record(baseline, baseline_context or context, settings)
-            check_machine(base_tracked, (baseline_context or context).gearset,
-                          baseline.source, settings, baseline)
+            base_tracked = analyse_record(baseline, base_context, settings)
+            try:
+                check_machine(base_tracked, base_context.gearset, baseline.source, settings,
+                              baseline)
+            except InsufficientDataError as exc:
+                raise InputError(f"the baseline does not show the record's gearbox: "
+                                 f"{exc.reason}; a baseline must be a healthy record of the "
+                                 "same gearbox at the same operating point",
+                                 baseline.source) from exc
+            check_same_speed(tracked, base_tracked, settings, baseline.source)
             if orders.held:
                 base_analysis = family_evidence(base_tracked.signal, orders, settings)
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
@@ -348,7 +361,39 @@ def reference_angle(recording: Recording, context: GearContext,
     if angle.source == "tachometer" and member != reference:
         ratios = gs.speed_ratios()
         angle = angle.scaled(abs(ratios[reference] / ratios[member]))
+    if angle.source == "tachometer" or angle.method not in (None, "declared"):
+        check_mesh_order(angle.mean_speed_hz, context)
     return angle
+
+
+def check_mesh_order(measured_hz: float, context: GearContext) -> None:
+    """The declared mesh frequency against the measured speed: the mesh order the record has.
+
+    With ``operating.mesh_frequency_hz`` declared and the reference shaft's speed measured (a
+    tachometer, or the mesh lines' pattern), ``f_m / v`` is the record's mesh order. When it is
+    a whole number other than the declared set's ``H_m`` (within 0.02 orders, which a rounded
+    mesh frequency does not hit by chance), the tooth counts contradict the record: the
+    families would be read at another machine's orders.
+
+    Raises
+    ------
+    InputError
+        The record's mesh order is another whole number; the message gives it.
+    """
+    op = context.operating
+    if op is None or op.mesh_frequency_hz is None or not measured_hz > 0:
+        return
+    gs = context.gearset
+    h_m = gs.reference_orders().mesh
+    order = op.mesh_frequency_hz / measured_hz
+    whole = round(order)
+    if whole != round(h_m) and abs(order - whole) <= 0.02:
+        raise InputError(
+            f"the declared gear set contradicts the record: at the measured {measured_hz:.5g} "
+            f"rev/s of the {gs.reference_shaft} the declared mesh frequency "
+            f"{op.mesh_frequency_hz:g} Hz is mesh order {order:.2f}, while the declared "
+            f"{gs.sun_teeth}/{gs.planet_teeth}/{gs.ring_teeth} set's is {h_m:g}: check the tooth "
+            f"counts (a set of mesh order {whole} would agree) or the declared mesh frequency")
 
 
 def speed_from_the_mesh(recording: Recording, gearset: GearSet, declared_hz: float,
@@ -565,6 +610,46 @@ def check_machine(tracked: TrackedRecord, gearset: GearSet, source: str | None,
                         f"(operating.mesh_frequency_hz = {mesh_hz:.6g}); lines of another "
                         "machine can fit it by chance")
     raise InsufficientDataError(message, source)
+
+
+def _gearbox(gs: GearSet) -> tuple:
+    return (gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.fixed,
+            tuple(round(float(a), 9) for a in gs.planet_angles_rad))
+
+
+def check_same_gearbox(context: GearContext, baseline: GearContext, source: str | None) -> None:
+    """A baseline is of the record's gearbox: the same tooth counts, planets and held member.
+
+    Raises
+    ------
+    InputError
+        The two gear sets differ (named after the baseline's source).
+    """
+    a, b = context.gearset, baseline.gearset
+    if _gearbox(a) != _gearbox(b):
+        raise InputError(
+            f"the baseline's gear set ({b.sun_teeth}/{b.planet_teeth}/{b.ring_teeth}, "
+            f"{b.n_planets} planets, {b.fixed} fixed) is not the record's "
+            f"({a.sun_teeth}/{a.planet_teeth}/{a.ring_teeth}, {a.n_planets} planets, "
+            f"{a.fixed} fixed): a baseline must be a healthy record of the same gearbox", source)
+
+
+def check_same_speed(tracked: TrackedRecord, baseline: TrackedRecord,
+                     settings: DiagnosisSettings, source: str | None) -> None:
+    """A baseline runs at the record's speed (within ``baseline_speed_tolerance``): the held
+    member's grid lines move with the speed (the load and the transfer path change with it).
+
+    Raises
+    ------
+    InputError
+        The mean speeds differ by more (named after the baseline's source).
+    """
+    v, vb = tracked.mean_speed_hz, baseline.mean_speed_hz
+    if math.isfinite(v) and math.isfinite(vb) and abs(vb / v - 1.0) > \
+            settings.baseline_speed_tolerance:
+        raise InputError(f"the baseline runs at {vb:.5g} rev/s of the reference shaft and the "
+                         f"record at {v:.5g} rev/s ({100 * (vb / v - 1):+.1f} %): a baseline "
+                         "must be recorded at the record's operating point", source)
 
 
 def check_record_length(tracked: TrackedRecord, orders: MemberOrders, source: str | None,

@@ -219,6 +219,9 @@ class DiagnosisSettings(BaseModel):
     #: A record refused for missing mesh lines, without a tachometer, is searched this far
     #: around the speed used for the speed at which they would be there (named in the message).
     speed_hint_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6
+    #: A baseline's mean speed within this fraction of the record's is the same operating
+    #: point; beyond, its grid lines are another machine state's and it is refused.
+    baseline_speed_tolerance: Fraction01 = 0.05
 
     @model_validator(mode="after")
     def _orderings(self) -> DiagnosisSettings:

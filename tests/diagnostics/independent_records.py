@@ -24,7 +24,8 @@ def independent_record(teeth: tuple[int, int, int] = (80, 30, 140), planets: int
                        ppr: int = 1, revs: float = 30.0, drift: float = 0.0,
                        snr_db: float = 25.0, mesh_hz: float = 400.0, seed: int = 1,
                        sun_gain: float = 0.4, declared_mesh_hz: float | None = None,
-                       fs: float = 20_000.0) -> tuple[Recording, dict[str, Any]]:
+                       fs: float = 20_000.0, source: str = "independent"
+                       ) -> tuple[Recording, dict[str, Any]]:
     """One record and the facts a user would declare for it (the generator's command line).
 
     Parameters
@@ -39,7 +40,7 @@ def independent_record(teeth: tuple[int, int, int] = (80, 30, 140), planets: int
     Returns
     -------
     (Recording, dict)
-        The record (source ``"independent"``) and its ``[gearset]``/``[operating]``/``[sensor]``
+        The record (named ``source``) and its ``[gearset]``/``[operating]``/``[sensor]``
         tables.
     """
     gs = PlanetarySet.equally_spaced(*teeth, planets, "ring")
@@ -55,7 +56,7 @@ def independent_record(teeth: tuple[int, int, int] = (80, 30, 140), planets: int
     rec = generate(machine, run_out, acq, snr_db=snr_db)
     recording = Recording(sample_rate_hz=fs, start_time_s=0.0,
                           acceleration_m_s2=rec.acceleration_m_s2, tachometer_v=rec.tachometer_v,
-                          source="independent")
+                          source=source)
     tables = gearset_tables(machine, acq, declared_mesh_hz)
     return recording, tables
 

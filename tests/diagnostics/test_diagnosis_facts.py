@@ -138,3 +138,56 @@ def test_a_small_drift_no_longer_hides_a_sun_run_out():
                                      drift=0.002, snr_db=24.0, mesh_hz=600.0)
     report = diagnose(rec, gear_context(rec, tables)).report
     assert [a.source for a in report.attributions] == ["sun"]
+
+
+# --- facts against each other ---------------------------------------------------------------
+def test_a_declared_gear_set_the_record_contradicts_is_refused_with_the_mesh_order_it_shows():
+    """79/31/141 declared at 400 Hz on an 80/30/140 record: the tachometer measures 2.857 rev/s,
+    at which 400 Hz is mesh order 140, not 141 (the sequentially phased 79/31/141 would show the
+    same lines 136/140/144, so only the speed tells the sets apart)."""
+    rec, tables = independent_record(fault="planet:2", tach="carrier")
+    tables["gearset"].update(sun_teeth=79, planet_teeth=31, ring_teeth=141)
+    with pytest.raises(InputError, match="is mesh order 140.00") as err:
+        diagnose(rec, gear_context(rec, tables))
+    assert "a set of mesh order 140 would agree" in err.value.reason
+
+
+def test_a_declared_gear_set_contradicted_without_a_tachometer_is_refused_too():
+    """Without a tachometer the mesh lines' pattern gives the speed (2.857 rev/s, 0.7 % off the
+    declared set's 2.837), at which the declared mesh frequency is order 140."""
+    rec, tables = independent_record(fault="planet:2", tach=None)
+    tables["gearset"].update(sun_teeth=79, planet_teeth=31, ring_teeth=141)
+    with pytest.raises(InputError, match="is mesh order 140.00"):
+        diagnose(rec, gear_context(rec, tables))
+
+
+def test_a_baseline_with_another_declared_gear_set_is_refused_naming_the_baseline():
+    """A baseline is judged against the record line by line: of another gearbox it would move
+    every line; the refusal names the baseline."""
+    rec, tables = independent_record(fault="ring", tach="carrier")
+    base, base_tables = independent_record((60, 20, 100), 4, tach="carrier", seed=2,
+                                           source="base.csv")
+    with pytest.raises(InputError, match="baseline's gear set") as err:
+        diagnose(rec, gear_context(rec, tables), base, gear_context(base, base_tables))
+    assert err.value.where == "base.csv"
+
+
+def test_a_baseline_of_another_gearbox_declared_as_the_record_s_is_refused_naming_it():
+    """A 60/20/100 baseline given the record's 80/30/140 facts: its pulses give 4.0 rev/s where
+    the declared carrier turns at 2.857 (the same 400 Hz mesh), so it is refused."""
+    rec, tables = independent_record(fault="ring", tach="carrier")
+    base, _ = independent_record((60, 20, 100), 4, tach="carrier", seed=2, source="base.csv")
+    with pytest.raises(InputError) as err:
+        diagnose(rec, gear_context(rec, tables), base)
+    assert err.value.where == "base.csv"
+
+
+def test_a_baseline_at_another_speed_is_refused_naming_the_baseline():
+    """The same gearbox 10 % faster: its grid lines change with the speed (load, transfer
+    path), so it is no baseline for the held ring's lines."""
+    rec, tables = independent_record(fault="ring", tach="carrier")
+    base, base_tables = independent_record(tach="carrier", mesh_hz=440.0, seed=2,
+                                           source="base.csv")
+    with pytest.raises(InputError, match=r"\+10.0 %") as err:
+        diagnose(rec, gear_context(rec, tables), base, gear_context(base, base_tables))
+    assert err.value.where == "base.csv"
