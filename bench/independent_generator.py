@@ -846,8 +846,8 @@ def gearset_tables(machine: Machine, acq: Acquisition, declared_mesh_hz: float |
 
     ``declared_mesh_hz`` defaults to the record's mean mesh frequency. With ``tachometer_keys`` the
     tachometer's shaft and pulses per revolution are declared too (``tachometer_shaft`` =
-    ``"carrier"`` | ``"input"``, ``tachometer_pulses_per_revolution``; keys issue 11 asks for and
-    today's diagnosis ignores).
+    ``"carrier"`` | ``"input"``, ``tachometer_pulses_per_revolution``; the diagnosis reads them,
+    ``docs/cli.md``).
     """
     gs = machine.gearset
     sensor: dict[str, Any] = {"sample_rate_hz": acq.sample_rate_hz}

@@ -187,7 +187,8 @@ def check_mesh_lines(signal: AngleSignal, gearset: GearSet,
     Returns
     -------
     MeshLineCheck
-        ``needed`` is ``mesh_min_lines``, or the count of expected lines when fewer. With the
+        ``needed`` is ``mesh_min_lines``, or the first harmonic's readable expected lines when
+        fewer (20/40/100 with 3 planets: 99, as 102 is a sun-shaft harmonic). With the
         carrier held nothing is needed (``needed = 0``): the planets' meshes then reach a fixed
         sensor with weights of their fixed paths, which can cancel every harmonic below ``N``
         (equal paths and ``Z_r`` not a multiple of ``N``), so a missing line is no contradiction.
@@ -225,7 +226,8 @@ def check_mesh_lines(signal: AngleSignal, gearset: GearSet,
             snr = 10.0 * math.log10(max(power[b], 1e-300) / floor) if floor > 0 else math.inf
             side = max(_dft_power(x, (b + d) / (r * p)) for d in (-0.25, 0.25))
             readings.append(LineReading(e, snr, bool(power[b] >= side)))
-    needed = min(settings.mesh_min_lines, max(len(expected_first), 1))
+    readable_first = sum(1 for rd in readings if rd.line.harmonic == 1)
+    needed = min(settings.mesh_min_lines, max(readable_first, 1))
     readings.sort(key=lambda rd: -rd.snr_db)
     return MeshLineCheck(tuple(readings), expected_first, needed, settings.mesh_line_db,
                          strongest)

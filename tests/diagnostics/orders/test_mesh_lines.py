@@ -69,3 +69,16 @@ def test_a_strong_line_between_orders_is_no_mesh_line():
     check = check_mesh_lines(_angle_signal(x, p), _set(79, 31, 141, 4))
     assert not check.passed
     assert sorted(round(order, 2) for order, _ in check.strongest[:2]) == [140.3, 143.7]
+
+
+def test_a_set_whose_expected_line_is_a_shaft_harmonic_needs_only_its_other_line():
+    """20/40/100 with 3 planets: the sun turns 6 times per carrier turn, so the expected 102 is
+    also the sun shaft's 17th harmonic and is not read; the one line left, 99, is enough."""
+    rng = np.random.default_rng(5)
+    p, r = 512, 40
+    theta = np.arange(p * r) / p
+    x = np.cos(2 * np.pi * 99 * theta) + np.cos(2 * np.pi * 102 * theta)
+    check = check_mesh_lines(_angle_signal(x + rng.normal(0.0, 0.5, x.size), p),
+                             _set(20, 40, 100, 3))
+    assert check.needed == 1 and check.passed
+    assert 102.0 not in [rd.line.order for rd in check.readings]
