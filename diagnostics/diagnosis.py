@@ -5,10 +5,15 @@ Stages (each returns a typed result; every threshold is a field of
 
 1. :func:`reference_angle`: the reference shaft's angle, from the tachometer (on whichever
    member it sits) or, when there is none or it is unusable, the declared speed
-   (:func:`~diagnostics.orders.tachometer.resolve_shaft_angle`, the one fallback).
+   (:func:`~diagnostics.orders.tachometer.resolve_shaft_angle`, the one fallback); the
+   tachometer checked against the declared speed (:func:`check_tachometer_speed`), a declared
+   speed refined and tracked from the mesh lines (:func:`speed_from_the_mesh`), and the declared
+   mesh frequency against the measured speed (:func:`check_mesh_order`).
 2. :func:`track_orders`: record checks (a constant channel, the sample rate for the mesh order
    and its sidebands) and computed order tracking to the reference shaft's angle, then the
    clipping check: a :class:`TrackedRecord`.
+   Then :func:`check_machine`: the declared set's mesh lines must be in the record, or no
+   fault is attributed (:mod:`diagnostics.orders.mesh_lines`).
 3. :func:`check_record_length`: the revolutions needed to separate the families (the resolution
    check, :func:`~diagnostics.orders.order_spectrum.required_revolutions`): a warning, or a
    refusal that says how long a record would do.
@@ -16,7 +21,9 @@ Stages (each returns a typed result; every threshold is a field of
 5. :func:`attribute`: attributions of the detected families, coincidences handled (with the
    planet-pass windows when a tachometer gives the planets' positions).
 6. :func:`~diagnostics.attribution.baseline.judge_held_members`: the held member against a
-   baseline record, or the statement that it cannot be judged.
+   baseline record (of the same gear set, showing its mesh lines, at the same speed:
+   :func:`check_same_gearbox`, :func:`check_same_speed`), or the statement that it cannot be
+   judged.
 7. :func:`indicators`: condition indicators of the synchronous average.
 8. :func:`assemble_report`: the :class:`~diagnostics.report.DiagnosisReport`.
 
