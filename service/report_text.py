@@ -12,6 +12,10 @@ def format_report(report: DiagnosisReport) -> str:
     """A readable table of a diagnosis report."""
     r, o = report.record, report.orders
     speed = SPEED_SOURCES[r.speed_source]
+    if r.speed_method and r.speed_method not in SPEED_SOURCES:
+        speed += f", {r.speed_method}"          # refined or tracked from the mesh lines
+    if r.speed_hz is not None:
+        speed += f" ({r.speed_hz:.5g} rev/s)"
     lines = [f"record: {r.source or '-'} ({r.format}), {r.duration_s:.2f} s at {r.sample_rate_hz:g} Hz, "
              f"{r.revolutions:g} {r.reference_shaft} revolutions, speed from {speed}",
              f"orders: mesh {o.mesh:g}, sun {o.sun:.4f}, ring {o.ring:.4f}, planet {o.planet:.4f}, "

@@ -34,3 +34,12 @@ def test_held_carrier_counts_the_reference_shaft_revolutions() -> None:
     (the sun) and its own revolutions, not '0 sun revolutions'."""
     text = format_report(report(carrier_revolutions=0.0, reference_shaft="sun", revolutions=30.0))
     assert "30 sun revolutions" in text
+
+
+def test_a_speed_tracked_from_the_mesh_is_said_with_its_value() -> None:
+    """Without a tachometer the speed used may differ from the declared one (refined, tracked):
+    the line says how it was obtained and what it was."""
+    text = format_report(report(speed_source="declared", speed_hz=2.857143,
+                                speed_method="tracked from the mesh line of order 140"))
+    assert text.splitlines()[0].endswith("speed from the declared operating point, tracked from "
+                                         "the mesh line of order 140 (2.8571 rev/s)")
