@@ -324,3 +324,22 @@ def test_unknown_units_list_the_known_ones(tmp_path: Path,
     assert main(["diagnose", str(path), "--sample-rate", "1000", "--units", "furlong"]) == 2
     err = one_line_error(capsys)
     assert "unknown acceleration units 'furlong'" in err and "m/s^2, " in err and "--units" in err
+
+
+CWRU = Path(__file__).resolve().parents[2].parent / "shared" / "real-data" / "cwru"
+
+
+@pytest.mark.skipif(not (CWRU / "IR007_0.mat").is_file(),
+                    reason=f"the real recordings are not beside the repository ({CWRU})")
+def test_a_record_without_the_declared_mesh_exits_2_saying_what_it_shows(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The CWRU bearing rig has no gearbox: declared as a 20/40/100 planetary stage at the motor's
+    1797 rpm, the command refuses to attribute (exit 2) and names the lines it found instead."""
+    gearset = tmp_path / "box.toml"
+    gearset.write_text("[gearset]\nsun_teeth = 20\nplanet_teeth = 40\nring_teeth = 100\n"
+                       "n_planets = 3\nfixed = \"ring\"\n[operating]\ninput_speed_rpm = 1797.0\n")
+    assert main(["diagnose", str(CWRU / "IR007_0.mat"), "--channel", "X105_DE_time",
+                 "--sample-rate", "12000", "--gearset", str(gearset)]) == 2
+    err = one_line_error(capsys)
+    assert "no mesh line of the declared 20/40/100 set" in err
+    assert "strongest lines near the mesh frequency" in err and "no fault is attributed" in err
