@@ -205,6 +205,9 @@ class DiagnosisSettings(BaseModel):
     #: present: a single line can be a line of another machine at the right place by chance,
     #: the planet-pass pattern (lines N or 1 orders apart) cannot.
     mesh_min_lines: PositiveInt = 2
+    #: ...or one line of its harmonic's largest share stands this far above it on its order (a
+    #: record whose planet-pass lines are weak): 40 dB on a whole-order bin is no chance line.
+    mesh_single_line_db: Decibels = 40.0
     #: Expected lines are those with at least this share of the strongest line's amplitude of
     #: their harmonic (the window's coefficients fall as k^-3 away from the mesh order).
     mesh_line_min_share: Fraction01 = 0.3

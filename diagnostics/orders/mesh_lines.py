@@ -101,10 +101,17 @@ class MeshLineCheck:
         """The expected lines that stand above the threshold on their order."""
         return tuple(r for r in self.readings if r.on_order and r.snr_db >= self.threshold_db)
 
+    #: One line of the largest share this far above the floor, on its order, is enough.
+    single_line_db: float = math.inf
+
     @property
     def passed(self) -> bool:
-        """Whether the record shows the declared set's mesh."""
-        return len(self.present) >= self.needed
+        """Whether the record shows the declared set's mesh: ``needed`` lines present, or one
+        of the strongest expected ones ``single_line_db`` above the floor on its order."""
+        if len(self.present) >= self.needed:
+            return True
+        return any(r.on_order and r.line.share == 1.0 and r.snr_db >= self.single_line_db
+                   for r in self.readings)
 
 
 def expected_mesh_lines(gearset: GearSet, harmonic: int,
@@ -230,7 +237,7 @@ def check_mesh_lines(signal: AngleSignal, gearset: GearSet,
     needed = min(settings.mesh_min_lines, max(readable_first, 1))
     readings.sort(key=lambda rd: -rd.snr_db)
     return MeshLineCheck(tuple(readings), expected_first, needed, settings.mesh_line_db,
-                         strongest)
+                         strongest, settings.mesh_single_line_db)
 
 
 def _near_harmonic(order: float, shaft_order: float, below: int, revolutions: int) -> bool:
@@ -284,8 +291,8 @@ def describe_missing(check: MeshLineCheck, gearset: GearSet, speed_hz: float) ->
                  f"harmonic {best.line.harmonic}), is "
                  f"{best.snr_db:.1f} dB over the local floor"
                  f"{'' if best.on_order else ' and peaks beside its order'}")
-    said += (f" (the mesh needs {check.needed} line(s) {check.threshold_db:g} dB over it, on "
-             "their orders)")
+    said += (f" (the mesh needs {check.needed} line(s) {check.threshold_db:g} dB over it, or "
+             f"its strongest {check.single_line_db:g} dB, on their orders)")
     if check.strongest:
         peaks = ", ".join(f"{order * speed_hz:.1f} Hz ({db:.0f} dB)"
                           for order, db in check.strongest)

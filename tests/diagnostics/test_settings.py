@@ -56,6 +56,17 @@ INVALID: dict[str, object] = {
     "baseline_min_z": 0.0,
     "baseline_min_lines": 0,
     "baseline_snr_cap_db": 0.0,
+    "speed_note_tolerance": 1.5,                # a fraction
+    "tachometer_speed_tolerance": -0.1,
+    "mesh_line_db": float("nan"),
+    "mesh_min_lines": 0,
+    "mesh_single_line_db": float("inf"),
+    "mesh_line_min_share": 1.5,
+    "mesh_floor_orders": 0.0,
+    "mesh_report_peaks": 0,
+    "speed_search_fraction": 0.5,               # beyond the 20 % a declaration can be off
+    "speed_hint_fraction": 1.0,
+    "baseline_speed_tolerance": 2.0,
 }
 
 
