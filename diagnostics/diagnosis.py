@@ -5,10 +5,15 @@ Stages (each returns a typed result; every threshold is a field of
 
 1. :func:`reference_angle`: the reference shaft's angle, from the tachometer (on whichever
    member it sits) or, when there is none or it is unusable, the declared speed
-   (:func:`~diagnostics.orders.tachometer.resolve_shaft_angle`, the one fallback).
+   (:func:`~diagnostics.orders.tachometer.resolve_shaft_angle`, the one fallback); the
+   tachometer checked against the declared speed (:func:`check_tachometer_speed`), a declared
+   speed refined and tracked from the mesh lines (:func:`speed_from_the_mesh`), and the declared
+   mesh frequency against the measured speed (:func:`check_mesh_order`).
 2. :func:`track_orders`: record checks (a constant channel, the sample rate for the mesh order
    and its sidebands) and computed order tracking to the reference shaft's angle, then the
    clipping check: a :class:`TrackedRecord`.
+   Then :func:`check_machine`: the declared set's mesh lines must be in the record, or no
+   fault is attributed (:mod:`diagnostics.orders.mesh_lines`).
 3. :func:`check_record_length`: the revolutions needed to separate the families (the resolution
    check, :func:`~diagnostics.orders.order_spectrum.required_revolutions`): a warning, or a
    refusal that says how long a record would do.
@@ -16,7 +21,9 @@ Stages (each returns a typed result; every threshold is a field of
 5. :func:`attribute`: attributions of the detected families, coincidences handled (with the
    planet-pass windows when a tachometer gives the planets' positions).
 6. :func:`~diagnostics.attribution.baseline.judge_held_members`: the held member against a
-   baseline record, or the statement that it cannot be judged.
+   baseline record (of the same gear set, showing its mesh lines, at the same speed:
+   :func:`check_same_gearbox`, :func:`check_same_speed`), or the statement that it cannot be
+   judged.
 7. :func:`indicators`: condition indicators of the synchronous average.
 8. :func:`assemble_report`: the :class:`~diagnostics.report.DiagnosisReport`.
 
@@ -31,8 +38,8 @@ import functools
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
-from typing import Annotated, Any
+from dataclasses import dataclass, replace
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -50,10 +57,21 @@ from diagnostics.attribution.verdicts import AttributionResult, attribute_famili
 from diagnostics.errors import InputError, InsufficientDataError
 from diagnostics.kinematics import GearSet, Member, OperatingPoint, member_speeds
 from diagnostics.orders.indicators import condition_indicators
+from diagnostics.orders.mesh_lines import (
+    MeshLineCheck,
+    angle_from_mesh_ridge,
+    check_mesh_lines,
+    describe_missing,
+    speed_from_mesh_lines,
+)
 from diagnostics.orders.order_spectrum import OrderSpectrum, order_spectrum, required_revolutions
 from diagnostics.orders.order_tracking import AngleSignal, order_track
 from diagnostics.orders.synchronous_average import synchronous_average
-from diagnostics.orders.tachometer import ShaftAngle, resolve_shaft_angle
+from diagnostics.orders.tachometer import (
+    ShaftAngle,
+    angle_from_declared_speed,
+    resolve_shaft_angle,
+)
 from diagnostics.recordings.recording import Recording
 from diagnostics.report import Attribution, DiagnosisReport, OrdersUsed, RecordSummary
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
@@ -70,6 +88,29 @@ class GearContext:
     tachometer_member: str | None = None
     pulses_per_revolution: int = 1
 
+    @property
+    def tachometer_locates_planets(self) -> bool:
+        """Whether a tachometer pulse marks one carrier position: a once-per-revolution pulse on
+        the reference shaft. An input-shaft pulse, or one of several per turn, comes back at
+        other carrier angles, so it gives the speed but not where planet 1 is."""
+        member = self.tachometer_member or self.gearset.reference_shaft
+        return member == self.gearset.reference_shaft and self.pulses_per_revolution == 1
+
+
+#: Where a ``[sensor] tachometer_shaft`` may say the tachometer sits.
+TachometerShaft = Literal["sun", "ring", "planet", "carrier", "input", "output"]
+
+
+def shaft_member(gearset: GearSet, shaft: str) -> str:
+    """The member a shaft name designates: ``"input"`` is the driven-in member
+    (:attr:`~diagnostics.kinematics.GearSet.input_member`), ``"output"`` the other turning one
+    (the carrier, or the ring when the carrier is held); a member names itself."""
+    if shaft == "input":
+        return gearset.input_member
+    if shaft == "output":
+        return "carrier" if gearset.fixed != "carrier" else "ring"
+    return shaft
+
 
 class SensorFacts(BaseModel):
     """What a ``[sensor]`` table tells the diagnosis that a record does not carry.
@@ -83,6 +124,11 @@ class SensorFacts(BaseModel):
 
     #: Carrier angle from the tachometer pulse to planet 1 entering the transducer's view, degrees.
     planet1_offset_deg: Annotated[float, Field(strict=True, allow_inf_nan=False)] = 0.0
+    #: The shaft the tachometer sits on: a member of the set, or ``"input"`` (the driven-in
+    #: member) or ``"output"`` (the other turning member); default the reference shaft.
+    tachometer_shaft: TachometerShaft | None = None
+    #: Pulses the tachometer gives per revolution of its shaft (an encoder: e.g. 60).
+    tachometer_pulses_per_revolution: Annotated[int, Field(strict=True, ge=1)] | None = None
 
 
 class TachometerFacts(BaseModel):
@@ -134,8 +180,20 @@ def gear_context(recording: Recording, tables: dict[str, Any] | None = None,
     truth = recording.ground_truth or {}
     tacho = validated(TachometerFacts, truth.get("tachometer") or {},
                       ".".join(p for p in (recording.source, "ground_truth.tachometer") if p))
-    return GearContext(gs, op, sensor.planet1_offset_deg, tacho.member,
-                       tacho.pulses_per_revolution)
+    # What the user declares in [sensor] wins over what the record's metadata says.
+    member = tacho.member
+    if sensor.tachometer_shaft is not None:
+        member = shaft_member(gs, sensor.tachometer_shaft)
+        if member == gs.fixed:
+            raise InputError(f"tachometer_shaft = {sensor.tachometer_shaft!r} is the {member}, "
+                             f"which is held in this set (gearset.fixed = {gs.fixed!r}) and "
+                             "gives no pulses: name the shaft the tachometer is on "
+                             "(\"input\", \"output\" or a turning member)",
+                             ".".join(p for p in (where, "sensor", "tachometer_shaft") if p))
+    ppr = tacho.pulses_per_revolution
+    if sensor.tachometer_pulses_per_revolution is not None:
+        ppr = sensor.tachometer_pulses_per_revolution
+    return GearContext(gs, op, sensor.planet1_offset_deg, member, ppr)
 
 
 @dataclass(frozen=True)
@@ -171,6 +229,11 @@ class TrackedRecord:
     signal: AngleSignal
     speed_source: str
     warnings: tuple[str, ...]
+    #: The reference shaft's mean speed over the record (rev/s).
+    mean_speed_hz: float = math.nan
+    #: How the speed was obtained: "tachometer", "declared", "refined from the mesh lines",
+    #: "tracked from the mesh line of order ...".
+    speed_method: str = ""
 
 
 # --------------------------------------------------------------------------------------------
@@ -202,27 +265,44 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     Raises
     ------
     InsufficientDataError
-        A constant record, too coarse a sample rate, or a record far too short for the order
-        resolution; the message names the record's source.
+        A constant record, too coarse a sample rate, a record far too short for the order
+        resolution, or one that does not show the declared set's mesh lines
+        (:func:`check_machine`); the message names the record's source.
     InputError
-        No speed information, or a record the analysis cannot use (named by its source).
+        No speed information, or a record the analysis cannot use (named by its source); a
+        tachometer or a measured speed that contradicts the declared facts
+        (:func:`check_tachometer_speed`, :func:`check_mesh_order`); a baseline of another
+        gear set, speed or gearbox (named by the baseline's source).
     """
     settings = DEFAULT_SETTINGS if settings is None else settings
     orders = MemberOrders.of(context.gearset)
     with _naming(recording.source):
         tracked = analyse_record(recording, context, settings)
+        check_machine(tracked, context.gearset, recording.source, settings, recording)
         warnings = [*tracked.warnings, *check_record_length(tracked, orders, recording.source,
                                                             settings)]
         analysis = family_evidence(tracked.signal, orders, settings)
         found = attribute(analysis, tracked, context, settings)
     base_tracked, base_analysis = None, None
     if baseline is not None:
+        base_context = baseline_context or context
+        check_same_gearbox(context, base_context, baseline.source)
         with _naming(baseline.source):
-            base_tracked = analyse_record(baseline, baseline_context or context, settings)
+            base_tracked = analyse_record(baseline, base_context, settings)
+            try:
+                check_machine(base_tracked, base_context.gearset, baseline.source, settings,
+                              baseline)
+            except InsufficientDataError as exc:
+                raise InputError(f"the baseline does not show the record's gearbox: "
+                                 f"{exc.reason}; a baseline must be a healthy record of the "
+                                 "same gearbox at the same operating point",
+                                 baseline.source) from exc
+            check_same_speed(tracked, base_tracked, settings, baseline.source)
             if orders.held:
                 base_analysis = family_evidence(base_tracked.signal, orders, settings)
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
-    use_phase = base_tracked is not None and \
+    use_phase = base_tracked is not None and context.tachometer_locates_planets and \
+        (baseline_context or context).tachometer_locates_planets and \
         tracked.speed_source == base_tracked.speed_source == "tachometer"
     held = judge_held_members(analysis, base_analysis, use_phase, settings)
     with _naming(recording.source):
@@ -269,6 +349,7 @@ def reference_angle(recording: Recording, context: GearContext,
     """
     gs = context.gearset
     reference = gs.reference_shaft
+    member = context.tachometer_member or reference
     declared = None
     if context.operating is not None:
         declared = abs(getattr(member_speeds(gs, context.operating), f"{reference}_hz"))
@@ -278,11 +359,164 @@ def reference_angle(recording: Recording, context: GearContext,
         t0=recording.start_time_s, hysteresis=settings.tachometer_hysteresis,
         fit_points=settings.speed_fit_points, spike_ratio=settings.pulse_spike_ratio,
         fill_tolerance=settings.pulse_fill_tolerance)
-    member = context.tachometer_member or reference
+    if angle.source == "tachometer":
+        note = check_tachometer_speed(angle.mean_speed_hz, context, settings)
+        if note:
+            angle = angle.with_warning(note)
+    elif declared is not None and settings.speed_search_fraction > 0:
+        angle = speed_from_the_mesh(recording, gs, declared, angle, settings)
     if angle.source == "tachometer" and member != reference:
         ratios = gs.speed_ratios()
         angle = angle.scaled(abs(ratios[reference] / ratios[member]))
+    if angle.source == "tachometer" or angle.method not in (None, "declared"):
+        check_mesh_order(angle.mean_speed_hz, context)
     return angle
+
+
+def check_mesh_order(measured_hz: float, context: GearContext) -> None:
+    """The declared mesh frequency against the measured speed: the mesh order the record has.
+
+    With ``operating.mesh_frequency_hz`` declared and the reference shaft's speed measured (a
+    tachometer, or the mesh lines' pattern), ``f_m / v`` is the record's mesh order. When it is
+    a whole number other than the declared set's ``H_m`` (within 0.02 orders, which a rounded
+    mesh frequency does not hit by chance), the tooth counts contradict the record: the
+    families would be read at another machine's orders.
+
+    Raises
+    ------
+    InputError
+        The record's mesh order is another whole number; the message gives it.
+    """
+    op = context.operating
+    if op is None or op.mesh_frequency_hz is None or not measured_hz > 0:
+        return
+    gs = context.gearset
+    h_m = gs.reference_orders().mesh
+    order = op.mesh_frequency_hz / measured_hz
+    whole = round(order)
+    if whole != round(h_m) and abs(order - whole) <= 0.02:
+        raise InputError(
+            f"the declared gear set contradicts the record: at the measured {measured_hz:.5g} "
+            f"rev/s of the {gs.reference_shaft} the declared mesh frequency "
+            f"{op.mesh_frequency_hz:g} Hz is mesh order {order:.2f}, while the declared "
+            f"{gs.sun_teeth}/{gs.planet_teeth}/{gs.ring_teeth} set's is {h_m:g}: check the tooth "
+            f"counts (a set of mesh order {whole} would agree) or the declared mesh frequency")
+
+
+def speed_from_the_mesh(recording: Recording, gearset: GearSet, declared_hz: float,
+                        angle: ShaftAngle,
+                        settings: DiagnosisSettings = DEFAULT_SETTINGS) -> ShaftAngle:
+    """Stage 1b, without a tachometer: the declared speed refined, and tracked, from the mesh.
+
+    A declared speed is rarely exact (a nameplate, a rounded reading) and never quite constant;
+    at order 140 a 0.1 % error moves the mesh line a bin in 7 revolutions. The constant speed
+    within ``speed_search_fraction`` of the declared one that puts the expected mesh lines on
+    the record's lines is found frame by frame and the angle followed along the strongest
+    line's ridge (:func:`~diagnostics.orders.mesh_lines.angle_from_mesh_ridge`, as MATLAB's
+    ``rpmtrack``), which holds a drift of the speed; or, when the record is too short for that,
+    over the whole record (:func:`~diagnostics.orders.mesh_lines.speed_from_mesh_lines`).
+    When the lines are not found the declared speed stays (the mesh-line check then says what
+    the record shows).
+
+    Returns
+    -------
+    ShaftAngle
+        ``source = "declared"`` (no tachometer); ``method`` says how the speed was obtained and
+        a warning gives a correction of more than ``speed_note_tolerance``.
+    """
+    x, fs = recording.acceleration_m_s2, recording.sample_rate_hz
+    refined = angle_from_mesh_ridge(x, fs, recording.start_time_s, gearset, declared_hz,
+                                    settings.speed_search_fraction, settings)
+    if refined is None:
+        found = speed_from_mesh_lines(x, fs, gearset, declared_hz,
+                                      settings.speed_search_fraction, settings)
+        if found.speed_hz is None:
+            return replace(angle, method="declared")
+        refined = replace(angle_from_declared_speed(found.speed_hz, recording.n_samples, fs,
+                                                    recording.start_time_s),
+                          method="refined from the mesh lines")
+    refined = replace(refined, warnings=angle.warnings)
+    mean = refined.mean_speed_hz
+    off = mean / declared_hz - 1.0
+    if abs(off) > settings.speed_note_tolerance:
+        lo, hi = refined.speed_range_hz
+        refined = refined.with_warning(
+            f"the declared speed of the {gearset.reference_shaft}, {declared_hz:.5g} rev/s, was "
+            f"corrected to {mean:.5g} rev/s ({100 * off:+.2f} %; {lo:.5g} to {hi:.5g} rev/s "
+            f"over the record), {refined.method}: it puts the declared set's mesh lines on "
+            "the record's")
+    return refined
+
+
+def _shaft_words(gearset: GearSet, member: str) -> str:
+    """A member as the user would name its shaft, with the ``[sensor]`` key that says so."""
+    name = "input" if member == gearset.input_member else member
+    return f'the {name} shaft (tachometer_shaft = "{name}")'
+
+
+def check_tachometer_speed(measured_hz: float, context: GearContext,
+                           settings: DiagnosisSettings = DEFAULT_SETTINGS) -> str | None:
+    """The tachometer's speed against the declared one: a note, or a refusal naming what fits.
+
+    The pulses give the speed of the shaft the tachometer sits on (``measured_hz``, rev/s, for
+    the declared ``tachometer_member`` and ``pulses_per_revolution``). With a declared operating
+    point that shaft has a declared speed too (the Willis relations,
+    :func:`~diagnostics.kinematics.member_speeds`). Within ``speed_note_tolerance`` they agree;
+    up to ``tachometer_speed_tolerance`` the tachometer wins with a note; beyond, one of the two
+    facts is wrong and the orders would be too: the diagnosis is refused, with the shafts and
+    pulse counts of the declared set the pulse rate does agree with.
+
+    Returns
+    -------
+    str or None
+        The note, when the two differ by more than ``speed_note_tolerance``.
+
+    Raises
+    ------
+    InputError
+        The two differ by more than ``tachometer_speed_tolerance``.
+    """
+    if context.operating is None:
+        return None
+    gs = context.gearset
+    member = context.tachometer_member or gs.reference_shaft
+    ppr = context.pulses_per_revolution
+    speeds = member_speeds(gs, context.operating)
+    declared = abs(getattr(speeds, f"{member}_hz"))
+    if declared == 0.0:
+        return None                       # a held member is refused when the facts are read
+    off = measured_hz / declared - 1.0
+    if abs(off) <= settings.speed_note_tolerance:
+        return None
+    said = (f"the pulses give {measured_hz:.4g} rev/s for {_shaft_words(gs, member)} at "
+            f"{ppr} pulse(s) per revolution; its declared speed is {declared:.4g} rev/s")
+    if abs(off) <= settings.tachometer_speed_tolerance:
+        return f"{said} ({100 * off:+.2f} %): the tachometer's speed is used"
+    rate = measured_hz * ppr
+    fits = []
+    for other in ("carrier", "sun", "ring", "planet"):
+        v = abs(getattr(speeds, f"{other}_hz"))
+        if v == 0.0:
+            continue
+        k = max(1, round(rate / v))
+        err = abs(rate / (k * v) - 1.0)
+        if err <= settings.tachometer_speed_tolerance and abs(rate / v - k) <= 0.25:
+            fits.append((k != ppr, other != member, err, other, k))
+    # One fact wrong (the shaft or the pulse count) explains more than two wrong together.
+    single = [f for f in fits if not (f[0] and f[1])]
+    ways = []
+    for _, _, _, other, k in sorted(single or fits)[:2]:
+        parts = []
+        if other != member:
+            parts.append(f"the tachometer is on {_shaft_words(gs, other)}")
+        if k != ppr:
+            parts.append(f"it gives {k} pulses per revolution "
+                         f"(tachometer_pulses_per_revolution = {k})")
+        ways.append(" and ".join(parts))
+    hint = ("; they agree if " + ", or if ".join(ways)) if ways else (
+        f"; no shaft of the declared set turns at a whole fraction of the pulse rate "
+        f"{rate:.4g} Hz: check the declared speed ([operating]) and the gear set")
+    raise InputError(f"the tachometer contradicts the declared speed: {said}{hint}")
 
 
 def track_orders(recording: Recording, angle: ShaftAngle, gearset: GearSet,
@@ -301,7 +535,8 @@ def track_orders(recording: Recording, angle: ShaftAngle, gearset: GearSet,
     signal = order_track(x, recording.sample_rate_hz, angle, whole_revolutions=True,
                          t0=recording.start_time_s, upsample=settings.tracking_upsample)
     clip = clipping_warning(x, settings)
-    return TrackedRecord(signal, angle.source, (*angle.warnings, *([clip] if clip else [])))
+    return TrackedRecord(signal, angle.source, (*angle.warnings, *([clip] if clip else [])),
+                         angle.mean_speed_hz, angle.method or angle.source)
 
 
 def _check_not_constant(x: np.ndarray, source: str | None) -> None:
@@ -341,6 +576,87 @@ def clipping_warning(x: np.ndarray, settings: DiagnosisSettings = DEFAULT_SETTIN
         return (f"the record looks clipped: {100 * at_rail.mean():.2f} % of samples sit at its "
                 f"extremes ({lo:g}, {hi:g} m/s^2); lower the gain or raise the input range")
     return None
+
+
+def check_machine(tracked: TrackedRecord, gearset: GearSet, source: str | None,
+                  settings: DiagnosisSettings = DEFAULT_SETTINGS,
+                  recording: Recording | None = None) -> MeshLineCheck:
+    """Stage 2b: the record shows the declared set's mesh lines, or no fault is attributed.
+
+    (:func:`~diagnostics.orders.mesh_lines.check_mesh_lines`: the lines ``l H_m + k`` the
+    planet-pass windows spread each mesh harmonic over.) Sidebands are only evidence about a
+    machine whose mesh is there: a record of another machine, or one tracked at a wrong speed or
+    with a wrong gear set, holds lines that a fit at the declared orders would read as families.
+
+    Raises
+    ------
+    InsufficientDataError
+        Fewer than ``mesh_min_lines`` expected lines stand ``mesh_line_db`` above the floor:
+        the message lists what the record shows instead (its strongest lines near the mesh
+        frequency and the speed they would mean) and, without a tachometer, the speed within
+        ``speed_hint_fraction`` of the one used at which the declared set's pattern of mesh
+        lines is on the record's lines, if there is one (``recording`` given).
+    """
+    check = check_mesh_lines(tracked.signal, gearset, settings)
+    if check.passed:
+        return check
+    speed = tracked.mean_speed_hz
+    if not math.isfinite(speed):
+        speed = float(np.mean(tracked.signal.speed_range_hz))
+    message = describe_missing(check, gearset, speed)
+    if recording is not None and tracked.speed_source == "declared":
+        wide = speed_from_mesh_lines(recording.acceleration_m_s2, recording.sample_rate_hz,
+                                     gearset, speed, settings.speed_hint_fraction, settings)
+        if wide.speed_hz is not None:
+            mesh_hz = gearset.reference_orders().mesh * wide.speed_hz
+            levels = ", ".join(f"{v:.0f}" for v in wide.line_snr_db)
+            message += (f". The declared set's pattern of mesh lines fits lines of the record at "
+                        f"{wide.speed_hz:.5g} rev/s of the {gearset.reference_shaft} "
+                        f"({wide.speed_hz / speed:.4g} times the speed used; {levels} dB over "
+                        f"the floor): if the machine is this set at that speed, declare it "
+                        f"(operating.mesh_frequency_hz = {mesh_hz:.6g}); lines of another "
+                        "machine can fit it by chance")
+    raise InsufficientDataError(message, source)
+
+
+def _gearbox(gs: GearSet) -> tuple:
+    return (gs.sun_teeth, gs.planet_teeth, gs.ring_teeth, gs.fixed,
+            tuple(round(float(a), 9) for a in gs.planet_angles_rad))
+
+
+def check_same_gearbox(context: GearContext, baseline: GearContext, source: str | None) -> None:
+    """A baseline is of the record's gearbox: the same tooth counts, planets and held member.
+
+    Raises
+    ------
+    InputError
+        The two gear sets differ (named after the baseline's source).
+    """
+    a, b = context.gearset, baseline.gearset
+    if _gearbox(a) != _gearbox(b):
+        raise InputError(
+            f"the baseline's gear set ({b.sun_teeth}/{b.planet_teeth}/{b.ring_teeth}, "
+            f"{b.n_planets} planets, {b.fixed} fixed) is not the record's "
+            f"({a.sun_teeth}/{a.planet_teeth}/{a.ring_teeth}, {a.n_planets} planets, "
+            f"{a.fixed} fixed): a baseline must be a healthy record of the same gearbox", source)
+
+
+def check_same_speed(tracked: TrackedRecord, baseline: TrackedRecord,
+                     settings: DiagnosisSettings, source: str | None) -> None:
+    """A baseline runs at the record's speed (within ``baseline_speed_tolerance``): the held
+    member's grid lines move with the speed (the load and the transfer path change with it).
+
+    Raises
+    ------
+    InputError
+        The mean speeds differ by more (named after the baseline's source).
+    """
+    v, vb = tracked.mean_speed_hz, baseline.mean_speed_hz
+    if math.isfinite(v) and math.isfinite(vb) and abs(vb / v - 1.0) > \
+            settings.baseline_speed_tolerance:
+        raise InputError(f"the baseline runs at {vb:.5g} rev/s of the reference shaft and the "
+                         f"record at {v:.5g} rev/s ({100 * (vb / v - 1):+.1f} %): a baseline "
+                         "must be recorded at the record's operating point", source)
 
 
 def check_record_length(tracked: TrackedRecord, orders: MemberOrders, source: str | None,
@@ -393,7 +709,8 @@ def attribute(analysis: FamilyAnalysis, tracked: TrackedRecord, context: GearCon
     The planets' positions are known with a tachometer on a turning carrier: the angle is then
     0 at the pulse, and planet 1 enters the transducer's view ``planet1_offset_deg`` later.
     """
-    planet_known = tracked.speed_source == "tachometer" and analysis.orders.rotating_carrier
+    planet_known = (tracked.speed_source == "tachometer" and analysis.orders.rotating_carrier
+                    and context.tachometer_locates_planets)
     view = PlanetView(context.gearset.planet_angles_rad,
                       context.planet1_offset_deg / 360.0) if planet_known else None
 
@@ -434,6 +751,9 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
                              duration_s=recording.duration_s,
                              carrier_revolutions=revs if rotating else 0.0,
                              speed_source=tracked.speed_source,
+                             speed_hz=round(tracked.mean_speed_hz, 6)
+                             if math.isfinite(tracked.mean_speed_hz) else None,
+                             speed_method=tracked.speed_method or tracked.speed_source,
                              reference_shaft=analysis.orders.reference_shaft, revolutions=revs,
                              source=recording.source),
         orders=OrdersUsed(mesh=o.mesh, sun=o.sun, ring=o.ring, planet=o.planet,

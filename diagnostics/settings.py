@@ -198,6 +198,42 @@ class DiagnosisSettings(BaseModel):
     #: resolution check asks of the benchmark's gear sets. At least 2**16 (1.3 s at 51.2 kHz).
     max_segment_samples: Annotated[int, Field(ge=2**16)] = 2**23
 
+    # --- facts checked against the record (diagnostics.diagnosis, diagnostics.orders.mesh_lines)
+    #: A tachometer's speed within this fraction of the declared one agrees with it (speed
+    #: drift and a rounded declaration)...
+    speed_note_tolerance: Fraction01 = 0.005
+    #: ...up to this fraction the tachometer's speed is used with a note; beyond it one of the
+    #: two facts is wrong (the shaft, the pulse count or the speed) and the record is refused.
+    tachometer_speed_tolerance: Fraction01 = 0.05
+    #: An expected mesh line is present when it stands this far above the local floor on its
+    #: order: a Rayleigh noise bin passes 20 dB with probability exp(-100); a mesh line of any
+    #: usable record stands 40-100 dB above it.
+    mesh_line_db: Decibels = 20.0
+    #: ...and the record shows the declared set when this many of its expected lines are
+    #: present: a single line can be a line of another machine at the right place by chance,
+    #: the planet-pass pattern (lines N or 1 orders apart) cannot.
+    mesh_min_lines: PositiveInt = 2
+    #: ...or one line of its harmonic's largest share stands this far above it on its order (a
+    #: record whose planet-pass lines are weak): 40 dB on a whole-order bin is no chance line.
+    mesh_single_line_db: Decibels = 40.0
+    #: Expected lines are those with at least this share of the strongest line's amplitude of
+    #: their harmonic (the window's coefficients fall as k^-3 away from the mesh order).
+    mesh_line_min_share: Fraction01 = 0.3
+    #: The floor of a harmonic's expected lines is the median of the off-grid bins within this
+    #: many orders of them.
+    mesh_floor_orders: PositiveFloat = 3.0
+    #: The strongest peaks near the mesh frequency named when the mesh lines are missing.
+    mesh_report_peaks: PositiveInt = 3
+    #: Without a tachometer the declared speed is refined within this fraction (0 turns the
+    #: refinement and the ridge tracking off): a nameplate or rounded speed is within 3 %.
+    speed_search_fraction: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    #: A record refused for missing mesh lines, without a tachometer, is searched this far
+    #: around the speed used for the speed at which they would be there (named in the message).
+    speed_hint_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6
+    #: A baseline's mean speed within this fraction of the record's is the same operating
+    #: point; beyond, its grid lines are another machine state's and it is refused.
+    baseline_speed_tolerance: Fraction01 = 0.05
+
     @model_validator(mode="after")
     def _orderings(self) -> DiagnosisSettings:
         lo, hi = self.tachometer_hysteresis
