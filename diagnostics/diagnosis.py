@@ -55,7 +55,13 @@ from diagnostics.orders.order_tracking import AngleSignal, order_track
 from diagnostics.orders.synchronous_average import synchronous_average
 from diagnostics.orders.tachometer import ShaftAngle, resolve_shaft_angle
 from diagnostics.recordings.recording import Recording
-from diagnostics.report import Attribution, DiagnosisReport, OrdersUsed, RecordSummary
+from diagnostics.report import (
+    Attribution,
+    DiagnosisReport,
+    OrdersUsed,
+    RecordSummary,
+    UnjudgedMember,
+)
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 from diagnostics.validation import validated
 
@@ -229,7 +235,8 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
         values = indicators(tracked, base_tracked, context.gearset)
     report = assemble_report(recording, tracked, context.gearset, analysis,
                              [*found.attributions, *held.attributions],
-                             [*found.ambiguities, *held.ambiguities], warnings, values)
+                             [*found.ambiguities, *held.ambiguities], warnings, values,
+                             [*found.unjudged, *held.unjudged])
     return Diagnosis(report, analysis.families, tracked.signal)
 
 
@@ -419,14 +426,27 @@ def indicators(tracked: TrackedRecord, baseline: TrackedRecord | None,
 def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearSet,
                     analysis: FamilyAnalysis, attributions: list[Attribution],
                     ambiguities: list[str], warnings: list[str],
-                    indicator_values: dict[str, float]) -> DiagnosisReport:
+                    indicator_values: dict[str, float],
+                    unjudged: list[tuple[str, str]] | None = None) -> DiagnosisReport:
     """Stage 8: the report, attributions ranked.
 
     Most confident first; among equally confident ones (a saturated p-value) the stronger
     evidence first: the top attribution is the member the spectrum shows most clearly.
+    ``unjudged`` (member, reason) become the report's ``unjudged``; a healthy report with an
+    unjudged member says what its ``healthy`` covers (``healthy_qualification``).
     """
     ranked = sorted(attributions, key=lambda a: (a.confidence, max(
         (e.snr_db for e in a.evidence), default=-math.inf)), reverse=True)
+    attributed = {a.source for a in ranked}
+    missing = tuple(UnjudgedMember(member=m, reason=why) for m, why in (unjudged or [])
+                    if m not in attributed)
+    judged = tuple(m for m in ("sun", "ring", "planet") if m not in {u.member for u in missing})
+    qualification = None
+    if missing and not ranked:
+        qualification = (f"healthy as far as the {' and '.join(judged) or 'no member'} "
+                         f"{'goes' if len(judged) == 1 else 'go'}; "
+                         f"{' and '.join(u.member for u in missing)} cannot be judged from this "
+                         "record")
     revs = round(tracked.signal.revolutions, 3)
     rotating, o = analysis.orders.rotating_carrier, gearset.reference_orders()
     return DiagnosisReport(
@@ -439,4 +459,5 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
         orders=OrdersUsed(mesh=o.mesh, sun=o.sun, ring=o.ring, planet=o.planet,
                           planet_pass=o.planet_pass),
         attributions=tuple(ranked), ambiguities=tuple(ambiguities), warnings=tuple(warnings),
-        indicators=indicator_values, families=summarize(analysis.families), healthy=not ranked)
+        indicators=indicator_values, families=summarize(analysis.families), healthy=not ranked,
+        unjudged=missing, judged_members=judged, healthy_qualification=qualification)

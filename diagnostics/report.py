@@ -42,7 +42,15 @@ class OrdersUsed(BaseModel):
 
 
 class Evidence(BaseModel):
-    """One spectral line that supports an attribution."""
+    """One spectral line that supports an attribution, or the summed power of several.
+
+    ``kind = "line"``: one fitted line (``snr_db`` its amplitude over its local noise, dB).
+    ``kind = "summed-power"``: the energy detector's figure when it is what detected the family
+    (``order`` its strongest line, ``amplitude`` the root of the lines' summed squared
+    amplitudes, ``snr_db`` the summed power over the noise, ``lines`` how many were summed,
+    ``p_noise`` the chance that noise gives as much). ``kind = "baseline-change"``: a grid line
+    that changed against the baseline record.
+    """
 
     model_config = _FROZEN
 
@@ -50,6 +58,9 @@ class Evidence(BaseModel):
     family: str
     amplitude: float
     snr_db: float
+    kind: Literal["line", "summed-power", "baseline-change"] = "line"
+    lines: int | None = None
+    p_noise: float | None = None
 
 
 class Attribution(BaseModel):
@@ -65,6 +76,12 @@ class Attribution(BaseModel):
     planet_shares: tuple[float, ...] | None = None
     fm_fraction: float | None = None
     method: Literal["sideband-family", "baseline-change"] = "sideband-family"
+    #: Members whose sideband families coincide with this one's (the same fractional orders):
+    #: the lines could be theirs. ``confidence`` is still the detection probability of the
+    #: family; ``decided_by`` says how the member was chosen among them ("planet-pass windows"),
+    #: None when it could not be (the attribution is then a split, one entry per member).
+    coincides_with: tuple[Source, ...] = ()
+    decided_by: str | None = None
 
 
 class FamilySummary(BaseModel):
@@ -79,6 +96,19 @@ class FamilySummary(BaseModel):
     energy_ratio: float
     strongest_snr_db: float | None
     judgeable: bool
+    #: The detection rule that fired ("strong line", "weak lines", "faint lines",
+    #: "summed power"), None when the family is not detected.
+    detection_rule: str | None = None
+
+
+class UnjudgedMember(BaseModel):
+    """A member the record cannot judge, and why (held without a baseline, or its family on
+    the whole-order grid of this record)."""
+
+    model_config = _FROZEN
+
+    member: Source
+    reason: str
 
 
 class DiagnosisReport(BaseModel):
@@ -93,4 +123,13 @@ class DiagnosisReport(BaseModel):
     warnings: tuple[str, ...]
     indicators: dict[str, float]
     families: tuple[FamilySummary, ...] = ()
+    #: No member judged faulty (``attributions`` empty). Read it with ``unjudged``: members the
+    #: record cannot judge are not judged healthy (``healthy_qualification`` says so).
     healthy: bool = True
+    #: Members that cannot be judged from this record, with the reason, every time.
+    unjudged: tuple[UnjudgedMember, ...] = ()
+    #: The members that were judged (sun, ring, planet less the unjudged ones).
+    judged_members: tuple[Source, ...] = ("sun", "ring", "planet")
+    #: When ``healthy`` and some member is unjudged: what ``healthy`` covers, in words (e.g.
+    #: "healthy as far as the sun and planet go; the ring cannot be judged"); None otherwise.
+    healthy_qualification: str | None = None

@@ -96,6 +96,11 @@ class DiagnosisSettings(BaseModel):
     #: and 2N + 2 shifts hold all but 0.01-0.03 % of its energy for N = 3..6.
     planet_pass_shift_per_planet: PositiveInt = 2
     planet_pass_shift_extra: Annotated[int, Field(ge=0)] = 2
+    #: A line at more than this many times N window shifts from its sideband's centre is no
+    #: evidence (it is still fitted): the Hann window of width 2 pi/N has its main lobe within
+    #: |k| < 2N, and beyond it the coefficients are 30 dB or more under the centre line, so a
+    #: line there stronger than the family's centre is not a run-out's (issue 11, Build 3).
+    plausible_shift_per_planet: PositiveInt = 2
     #: Candidates are listed this many shifts beyond the planet-pass spread, then kept when they
     #: fall inside the fitted band (a negative sideband shifted up may still be in it).
     candidate_extra_shifts: Annotated[int, Field(ge=0)] = 2
@@ -168,9 +173,10 @@ class DiagnosisSettings(BaseModel):
     #: Coinciding sun and planet families (Z_s = Z_p) are the sun's when every share is below
     #: this many times 1/N: the modulation is spread evenly over the planets.
     sun_share_factor: Annotated[float, Field(gt=1.0)] = 1.25
-    #: Confidence kept when coinciding families are told apart by the planet-pass windows: the
-    #: windows' verdict is surer than an even split between the two members but less sure than a
-    #: family of its own (a design choice, not a probability).
+    #: Formerly the confidence kept when coinciding families were told apart by the planet-pass
+    #: windows. A confidence is now the detection probability alone and a coincidence is
+    #: reported in the attribution's ``coincides_with`` (and ``decided_by``); the field is kept,
+    #: with no effect, so that settings written for earlier versions still load.
     coincidence_confidence: Fraction01 = 0.8
     #: FM fraction of the envelope below which the modulation is called AM...
     fm_fraction_am: Fraction01 = 0.3

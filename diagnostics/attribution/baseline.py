@@ -77,7 +77,8 @@ def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_lab
             lines.append(Evidence(order=float(h), family=f"change of H_m {sign} "
                                   f"{abs(h - mesh_order):g} ({member_label} run-out)",
                                   amplitude=delta,
-                                  snr_db=round(min(snr, settings.baseline_snr_cap_db), 2)))
+                                  snr_db=round(min(snr, settings.baseline_snr_cap_db), 2),
+                                  kind="baseline-change"))
     rel = math.sqrt(moved / total) if total > 0 else 0.0
     strongest = sorted(lines, key=lambda e: e.snr_db, reverse=True)[:settings.evidence_lines]
     return BaselineChange(tuple(strongest), rel, len(lines) >= settings.baseline_min_lines,
@@ -86,10 +87,12 @@ def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_lab
 
 @dataclass(frozen=True)
 class HeldMemberJudgement:
-    """The held members' attributions (against a baseline) and what could not be judged."""
+    """The held members' attributions (against a baseline) and what could not be judged
+    (``unjudged``: member and reason, for the report's field of that name)."""
 
     attributions: tuple[Attribution, ...]
     ambiguities: tuple[str, ...]
+    unjudged: tuple[tuple[str, str], ...] = ()
 
 
 def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
@@ -103,12 +106,16 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
     """
     attributions: list[Attribution] = []
     ambiguities: list[str] = []
+    unjudged: list[tuple[str, str]] = []
     for m in record.orders.held:
         if baseline is None:
             ambiguities.append(
                 f"a run-out of the {m} (the held member) moves no line to a new order "
                 f"(H_{m[0]}/c = {record.orders.members[m]:g}): it cannot be judged without a "
                 "baseline record of the same gearbox")
+            unjudged.append((m, f"held member (H_{m[0]}/c = {record.orders.members[m]:g}): its "
+                                "run-out moves no line off the whole-order grid; give a baseline "
+                                "record of the same gearbox (--baseline) to judge it"))
             continue
         change = baseline_change(record, baseline, m, use_phase, settings)
         if change.changed:
@@ -117,4 +124,4 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
             attributions.append(Attribution(
                 source=m, planet=None, confidence=round(confidence, 4), modulation="am",
                 evidence=change.lines, method="baseline-change"))
-    return HeldMemberJudgement(tuple(attributions), tuple(ambiguities))
+    return HeldMemberJudgement(tuple(attributions), tuple(ambiguities), tuple(unjudged))

@@ -37,6 +37,30 @@ Method (the thresholds are fields of :class:`diagnostics.settings.DiagnosisSetti
    chance that noise alone gives such a strongest line among all candidates tested or such a
    summed power (the smaller).
 
+   Short records (defect 4 of ``docs/independent-benchmark.md``): the local floor of a line is
+   estimated from only 8-20 complex bins in a record of 20-40 revolutions, so ``|c|^2 / var_hat``
+   is ``F(2, 2d)``-distributed, not ``Exp(1)``: every rule above reads a line's
+   :attr:`LineReading.detection_db`, the SNR of the same noise probability against a known
+   noise (:func:`diagnostics.attribution.line_statistics.exp_equivalent_db`), and the reported
+   SNR stays the measured one. Two candidates of a member in one fitted column (closer than
+   ``merge_bins``: one resolution bin) are one line of the record, read once (with the label of
+   the lower sideband order and window shift).
+
+   Physical plausibility (issue 11, Build 3): a line is evidence only when the planet-pass window
+   can put a run-out's energy there and the mesh harmonic it sidebands is present. The Hann bump
+   of width ``2 pi / N`` has its main lobe within ``|k| < 2N`` window shifts of the sideband's
+   centre ``l H_m + s n H_x/c`` and its coefficients fall as ``k^-3`` beyond (30 dB under the
+   centre line by ``k = 2N + 1`` for N = 3), so lines at larger shifts
+   (``plausible_shift_per_planet``) are fitted, to take their leakage, but never detect or
+   support a family; and a mesh harmonic none of whose grid lines within ``N`` orders (where the
+   planet-pass window puts the healthy mesh energy: for a sequentially phased set the strongest
+   lines sit at the multiples of N next to ``l H_m``) stands ``harmonic_presence_factor`` over
+   its band's median carries no evidence: there is no mesh line to modulate.
+
+   The rule that detected a family is kept with it (:attr:`FamilyEvidence.rule`), and with the
+   lines it rested on: an attribution always carries the evidence that made it, the energy
+   detector's summed power as an evidence entry of its own (``kind = "summed-power"``).
+
 Steps 4-5 (planet and AM/FM) are :mod:`diagnostics.attribution.planet_separation`, step 6
 (several families, coincidences) :mod:`diagnostics.attribution.verdicts`.
 """
@@ -45,12 +69,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from diagnostics.attribution.line_fit import LineFit, fit_lines
-from diagnostics.attribution.line_statistics import noise_probability, top_sum_survival
+from diagnostics.attribution.line_statistics import (
+    exp_equivalent_db,
+    noise_probability,
+    top_sum_survival,
+)
 from diagnostics.kinematics import GearSet
 from diagnostics.orders.order_tracking import AngleSignal
 from diagnostics.report import Evidence, FamilySummary
@@ -120,26 +148,56 @@ class Candidate:
     harmonic: int
     n: int
     label: str
+    #: Planet-pass window shift ``k`` of this line from its sideband's centre ``l H_m + s n H_x/c``.
+    shift: int = 0
 
 
 @dataclass(frozen=True)
 class LineReading:
-    """A fitted candidate line; ``shared`` when another member has a line within half a bin."""
+    """A fitted candidate line; ``shared`` when another member has a line within half a bin.
+
+    ``snr_db`` is the measured ``20 log10(amplitude / noise)``; ``noise_dof`` the complex degrees
+    of freedom of that noise estimate; ``column`` the fitted line it was read from (harmonic,
+    column); ``plausible`` whether the line can be a run-out's evidence at all (module
+    docstring).
+    """
 
     candidate: Candidate
     amplitude: float
     snr_db: float
     shared: bool = False
     coefficient: complex = 0j
+    noise_dof: float = math.inf
+    column: tuple[int, int] | None = None
+    plausible: bool = True
+
+    @property
+    def detection_db(self) -> float:
+        """The SNR against a known noise with the same noise probability (dB): what every
+        detection rule and the significance threshold read."""
+        return exp_equivalent_db(self.snr_db, self.noise_dof)
+
+
+@dataclass(frozen=True)
+class SummedPower:
+    """The energy detector's figure: the ``lines`` strongest first-order lines of a family, their
+    summed ``Exp(1)``-equivalent power over the noise (``power_db``, ``10 log10 sum y``) and the
+    chance that noise gives as much (``p_noise``, Bonferroni over the K tried)."""
+
+    lines: tuple[LineReading, ...]
+    power_db: float
+    p_noise: float
 
 
 @dataclass(frozen=True)
 class FamilyEvidence:
     """Everything measured about one member's family.
 
-    ``significant`` are its lines at least ``significant_line_db`` above their floor (the
-    evidence, the energy, the envelope); ``detected_on_its_own`` whether lines no other member
-    shares detect it (:func:`detection`).
+    ``significant`` are its plausible lines whose :attr:`LineReading.detection_db` reaches
+    ``significant_line_db`` (the evidence, the energy, the envelope); ``detected_on_its_own``
+    whether lines no other member shares detect it (:func:`detection`); ``rule`` the detection
+    rule that fired (:func:`detection_rule`), ``detecting`` the lines it rested on and ``summed``
+    the energy detector's figure when that rule fired.
     """
 
     member: str
@@ -151,6 +209,9 @@ class FamilyEvidence:
     judgeable: bool
     significant: tuple[LineReading, ...] = ()
     detected_on_its_own: bool = False
+    rule: str | None = None
+    detecting: tuple[LineReading, ...] = ()
+    summed: SummedPower | None = None
 
     @property
     def strongest_snr_db(self) -> float | None:
@@ -171,12 +232,16 @@ class SpectrumFit:
         Peak amplitude of the mesh line ``H_m`` (signal units).
     revolutions : int
         Revolutions of the record (bin ``k`` is order ``k / revolutions``).
+    mesh_present : dict
+        Mesh harmonic ``l`` -> whether its grid lines stand out (module docstring): a harmonic
+        that is not there carries no evidence.
     """
 
     dft: np.ndarray
     harmonics: dict[int, LineFit]
     mesh_amplitude: float
     revolutions: int
+    mesh_present: dict[int, bool] = field(default_factory=dict)
 
     @property
     def transform_length(self) -> int:
@@ -219,8 +284,12 @@ def candidate_lines(mesh_order: float, member_orders: Mapping[str, float], harmo
                         if o <= 0 or o >= max_order or is_on_grid(o, mesh_order, grid_step, tol):
                             continue
                         key = round(o, 9)
-                        if key not in lines:
-                            lines[key] = Candidate(o, member, ell, n, _label(member, ell, s, n, k))
+                        # One order, several readings (l, s, n, k): the lowest sideband order
+                        # and the smallest window shift name it.
+                        old = lines.get(key)
+                        if old is None or (n, abs(k)) < (old.n, abs(old.shift)):
+                            lines[key] = Candidate(o, member, ell, n, _label(member, ell, s, n, k),
+                                                   k)
         out[member] = sorted(lines.values(), key=lambda c: c.order)
     return out
 
@@ -277,7 +346,11 @@ def family_evidence(signal: AngleSignal, orders: MemberOrders,
     bands = {ell: _fit_band(dft, revolutions, m, cands, ell, (ell * orders.mesh - span,
                                                                ell * orders.mesh + span), settings)
              for ell in harmonics}
-    fit = SpectrumFit(dft, {ell: b.fit for ell, b in bands.items()}, mesh_amp, revolutions)
+    present = {ell: mesh_present(dft, revolutions, ell * orders.mesh, span,
+                                 orders.n_planets if orders.rotating_carrier else 0, settings)
+               for ell in harmonics}
+    fit = SpectrumFit(dft, {ell: b.fit for ell, b in bands.items()}, mesh_amp, revolutions,
+                      present)
     n_tested = sum(b.fit.orders.size for b in bands.values())
     families = {member: _member_family(member, lines, orders, bands, fit, span, n_tested,
                                        len(cands), settings)
@@ -295,6 +368,24 @@ def _harmonics_present(dft: np.ndarray, revolutions: int, mesh_order: float, spa
                   settings.harmonic_presence_factor * np.median(np.abs(
                       dft[int((ell * mesh_order - span) * r):int((ell * mesh_order + span) * r)])))]
     return harmonics or [1]
+
+
+def mesh_present(dft: np.ndarray, revolutions: int, mesh_order: float, span: float,
+                 reach: int, settings: DiagnosisSettings = DEFAULT_SETTINGS) -> bool:
+    """Whether a mesh harmonic is in the record: its strongest grid line ``l H_m + k``,
+    ``|k| <= reach`` (``N`` on a turning carrier: the planet-pass window moves the healthy mesh
+    energy to the multiples of ``N`` next to ``l H_m`` in a sequentially phased set), stands
+    ``harmonic_presence_factor`` over the median bin of its band."""
+    r = revolutions
+    lo, hi = int((mesh_order - span) * r), int((mesh_order + span) * r)
+    band = np.abs(dft[max(lo, 1):min(hi, dft.size)])
+    if band.size == 0:
+        return False
+    centre = int(round(mesh_order))
+    grid = [(centre + k) * r for k in range(-reach, reach + 1) if 0 < (centre + k) * r < dft.size]
+    if not grid:
+        return False
+    return bool(np.max(np.abs(dft[grid])) > settings.harmonic_presence_factor * np.median(band))
 
 
 def _fit_band(dft: np.ndarray, revolutions: int, n_samples: int,
@@ -325,34 +416,55 @@ def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
     """One member's readings, detection and the chance that noise explains them."""
     judgeable = member not in orders.held and bool(lines)
     floor = settings.dynamic_range * fit.mesh_amplitude
-    readings = [_reading(c, bands[c.harmonic], floor) for c in lines
-                if abs(c.order - c.harmonic * orders.mesh) <= span]
-    strongest = max((r.snr_db for r in readings), default=-math.inf)
-    significant = tuple(r for r in readings if r.snr_db >= settings.significant_line_db)
+    reach = settings.plausible_shift_per_planet * orders.n_planets
+    by_column: dict[tuple[int, int] | None, LineReading] = {}
+    for c in lines:
+        if abs(c.order - c.harmonic * orders.mesh) > span:
+            continue
+        plausible = (abs(c.shift) <= reach or not orders.rotating_carrier) and \
+            fit.mesh_present.get(c.harmonic, True)
+        r = _reading(c, bands[c.harmonic], floor, plausible)
+        # Two candidates in one fitted column are one line of this record: read it once.
+        old = by_column.get(r.column)
+        if old is None or (c.n, abs(c.shift)) < (old.candidate.n, abs(old.candidate.shift)):
+            by_column[r.column] = r
+    readings = sorted(by_column.values(), key=lambda r: r.candidate.order)
+    usable = [r for r in readings if r.plausible]
+    strongest = max((r.detection_db for r in usable), default=-math.inf)
+    significant = tuple(r for r in usable if r.detection_db >= settings.significant_line_db)
     energy = sum(r.amplitude**2 for r in significant)
     # The chance that noise explains the family: its strongest line among every candidate
     # tested, or its summed power (per family, so times the number of members tested).
     p_line = noise_probability(strongest, max(n_tested, 1))
-    p_energy = min(1.0, n_members * energy_p_value(
-        [r for r in readings if r.candidate.n == 1], settings))
+    first = [r for r in usable if r.candidate.n == 1]
+    summed = summed_power(first, settings)
+    p_energy = min(1.0, n_members * summed.p_noise)
+    rule = detection_rule(usable, settings) if judgeable else None
     mesh_amp = fit.mesh_amplitude
     return FamilyEvidence(
         member=member, member_order=orders.members[member], readings=tuple(readings),
-        detected=judgeable and detection(readings, settings), p_noise=min(p_line, p_energy),
+        detected=rule is not None, p_noise=min(p_line, p_energy),
         energy_ratio=energy / mesh_amp**2 if mesh_amp > 0 else 0.0, judgeable=judgeable,
         significant=significant,
-        detected_on_its_own=judgeable and detection([r for r in readings if not r.shared],
-                                                    settings))
+        detected_on_its_own=judgeable and detection([r for r in usable if not r.shared],
+                                                    settings),
+        rule=rule, detecting=detecting_lines(usable, rule, settings),
+        summed=summed if rule == "summed power" else None)
 
 
-def _reading(c: Candidate, band: _Band, floor: float) -> LineReading:
+def _reading(c: Candidate, band: _Band, floor: float, plausible: bool = True) -> LineReading:
     """A candidate's fitted amplitude and its SNR against the larger of its local noise and the
     resolution floor, which inflates with the line's collinearity, as noise would."""
     j = band.column_of[(c.member, round(c.order, 9))]
     fit = band.fit
     amp = 2.0 * abs(fit.coefficients[j])
     inflation = 1.0 if fit.inflation is None else float(fit.inflation[j])
-    sigma = max(2.0 * fit.std[j], floor * math.sqrt(inflation))
+    estimated = 2.0 * fit.std[j]
+    sigma = max(estimated, floor * math.sqrt(inflation))
+    # The noise is an estimate (F-distributed ratio) unless the fixed resolution floor rules.
+    dof = math.inf
+    if fit.noise_dof is not None and estimated >= floor * math.sqrt(inflation):
+        dof = float(fit.noise_dof[j])
     if sigma == 0.0:
         snr = math.inf          # a noise-free record: any line at all is infinitely clear
     elif math.isfinite(sigma):
@@ -360,7 +472,8 @@ def _reading(c: Candidate, band: _Band, floor: float) -> LineReading:
     else:
         snr = -math.inf         # a band with too few bins to fit
     return LineReading(c, amp, snr, shared=len(band.owners[j]) > 1,
-                       coefficient=complex(fit.coefficients[j]))
+                       coefficient=complex(fit.coefficients[j]), noise_dof=dof,
+                       column=(c.harmonic, j), plausible=plausible)
 
 
 def detection(readings: list[LineReading] | tuple[LineReading, ...],
@@ -371,34 +484,73 @@ def detection(readings: list[LineReading] | tuple[LineReading, ...],
     once-per-revolution modulation whose first harmonic dominates, so a family seen only through
     its ``n = 2`` lines is another member's first-order lines (or noise) on the same orders (e.g.
     ``2 H_s/c = 3.574`` and ``H_p/c = 4.542`` of 61/24/109 are 0.03 orders apart). Higher orders
-    still add to the evidence, the energy and the envelope.
+    still add to the evidence, the energy and the envelope. Every rule reads
+    :attr:`LineReading.detection_db`.
     """
+    return detection_rule(readings, settings) is not None
+
+
+def detection_rule(readings: list[LineReading] | tuple[LineReading, ...],
+                   settings: DiagnosisSettings = DEFAULT_SETTINGS) -> str | None:
+    """Which rule of :func:`detection` detects the family (``"strong line"``, ``"weak lines"``,
+    ``"faint lines"``, ``"summed power"``, tried in that order), or None."""
     first = [r for r in readings if r.candidate.n == 1]
-    strongest = max((r.snr_db for r in first), default=-math.inf)
-    weak = sum(r.snr_db >= settings.weak_detection_db for r in first)
-    faint = sum(r.snr_db >= settings.faint_detection_db for r in first)
-    return (strongest >= settings.strong_line_db or weak >= settings.min_weak_lines
-            or faint >= settings.min_faint_lines
-            or energy_p_value(first, settings) <= settings.energy_false_alarm)
+    db = [r.detection_db for r in first]
+    if max(db, default=-math.inf) >= settings.strong_line_db:
+        return "strong line"
+    if sum(v >= settings.weak_detection_db for v in db) >= settings.min_weak_lines:
+        return "weak lines"
+    if sum(v >= settings.faint_detection_db for v in db) >= settings.min_faint_lines:
+        return "faint lines"
+    if energy_p_value(first, settings) <= settings.energy_false_alarm:
+        return "summed power"
+    return None
+
+
+def detecting_lines(readings: list[LineReading] | tuple[LineReading, ...], rule: str | None,
+                    settings: DiagnosisSettings = DEFAULT_SETTINGS) -> tuple[LineReading, ...]:
+    """The first-order lines the detecting ``rule`` rested on (strongest first)."""
+    first = sorted((r for r in readings if r.candidate.n == 1),
+                   key=lambda r: r.detection_db, reverse=True)
+    level = {"strong line": settings.strong_line_db, "weak lines": settings.weak_detection_db,
+             "faint lines": settings.faint_detection_db}.get(rule or "")
+    if level is not None:
+        return tuple(r for r in first if r.detection_db >= level)
+    if rule == "summed power":
+        return summed_power(first, settings).lines
+    return ()
 
 
 def energy_p_value(first_order: list[LineReading],
                    settings: DiagnosisSettings = DEFAULT_SETTINGS) -> float:
     """Chance that noise alone gives the family's strongest lines their summed power.
 
-    The sum of ``z^2 = 10^(SNR/10)`` over the ``K`` strongest first-order lines, for each ``K``
+    The sum of ``y = 10^(detection_db/10)`` (the ``Exp(1)``-equivalent power of each line, equal
+    to ``z^2`` against a known noise) over the ``K`` strongest first-order lines, for each ``K``
     of ``energy_top_k``, against its null distribution among the ``M`` lines tested
     (:func:`diagnostics.attribution.line_statistics.top_sum_survival`); the smallest tail, times
     the number of ``K`` tried (Bonferroni). A planet-pass spread family puts its energy in
     several lines, none of which need stand out alone.
     """
-    z2 = np.sort([10.0 ** (r.snr_db / 10.0) for r in first_order
-                  if math.isfinite(r.snr_db)])[::-1]
-    m = z2.size
+    return summed_power(first_order, settings).p_noise
+
+
+def summed_power(first_order: list[LineReading] | tuple[LineReading, ...],
+                 settings: DiagnosisSettings = DEFAULT_SETTINGS) -> SummedPower:
+    """The energy detector of :func:`energy_p_value`, with the lines and sum of its best K."""
+    finite = sorted((r for r in first_order if math.isfinite(r.detection_db)),
+                    key=lambda r: r.detection_db, reverse=True)
+    y = np.array([10.0 ** (r.detection_db / 10.0) for r in finite])
+    m = y.size
     ks = [k for k in settings.energy_top_k if k < m]
     if not ks:
-        return 1.0
-    return min(1.0, len(ks) * min(top_sum_survival(float(z2[:k].sum()), k, m) for k in ks))
+        return SummedPower((), -math.inf, 1.0)
+    tails = {k: top_sum_survival(float(y[:k].sum()), k, m) for k in ks}
+    best = min(ks, key=lambda k: tails[k])
+    total = float(y[:best].sum())
+    return SummedPower(tuple(finite[:best]),
+                       10.0 * math.log10(total) if total > 0 else -math.inf,
+                       min(1.0, len(ks) * tails[best]))
 
 
 def coinciding(member_orders: Mapping[str, float], a: str, b: str) -> bool:
@@ -410,10 +562,34 @@ def coinciding(member_orders: Mapping[str, float], a: str, b: str) -> bool:
 
 def evidence_of(family: FamilyEvidence, limit: int = DEFAULT_SETTINGS.evidence_lines,
                 ) -> tuple[Evidence, ...]:
-    """The strongest significant lines of a family, as report evidence."""
-    lines = sorted(family.significant, key=lambda r: r.snr_db, reverse=True)[:limit]
-    return tuple(Evidence(order=round(r.candidate.order, 6), family=r.candidate.label,
-                          amplitude=r.amplitude, snr_db=round(r.snr_db, 2)) for r in lines)
+    """The evidence that made a family's detection, as report entries.
+
+    The energy detector's summed power first when that rule detected it (an entry of kind
+    ``"summed-power"``: its order is the strongest line summed, its SNR the summed power over the
+    noise, with its own noise probability), then the strongest significant lines and the lines
+    the detecting rule rested on (the four 8 dB lines of the faint rule need not be significant).
+    """
+    out: list[Evidence] = []
+    if family.summed is not None and family.summed.lines:
+        s = family.summed
+        out.append(Evidence(
+            order=round(s.lines[0].candidate.order, 6),
+            family=f"summed power of the {len(s.lines)} strongest first-order "
+                   f"H_{family.member[0]}/c lines",
+            amplitude=math.sqrt(sum(r.amplitude**2 for r in s.lines)),
+            snr_db=round(s.power_db, 2), kind="summed-power", lines=len(s.lines),
+            p_noise=float(f"{s.p_noise:.3g}")))
+    seen: set[float] = set()
+    lines = []
+    for r in sorted([*family.significant, *family.detecting], key=lambda r: r.snr_db,
+                    reverse=True):
+        if r.candidate.order not in seen:
+            seen.add(r.candidate.order)
+            lines.append(r)
+    out.extend(Evidence(order=round(r.candidate.order, 6), family=r.candidate.label,
+                        amplitude=r.amplitude, snr_db=round(r.snr_db, 2))
+               for r in lines[:limit])
+    return tuple(out)
 
 
 def summarize(families: Mapping[str, FamilyEvidence]) -> tuple[FamilySummary, ...]:
@@ -422,4 +598,4 @@ def summarize(families: Mapping[str, FamilyEvidence]) -> tuple[FamilySummary, ..
         member=f.member, order=f.member_order, lines_tested=len(f.readings),
         lines_significant=len(f.significant), energy_ratio=f.energy_ratio,
         strongest_snr_db=None if f.strongest_snr_db is None else round(f.strongest_snr_db, 2),
-        judgeable=f.judgeable) for f in families.values())
+        judgeable=f.judgeable, detection_rule=f.rule) for f in families.values())

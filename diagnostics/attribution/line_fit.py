@@ -74,7 +74,11 @@ class LineFit:
     ``coefficients[j] = (A_j / 2) exp(i phi_j)`` for a line ``A_j cos(2 pi o_j theta + phi_j)``
     (signal units); ``std[j]`` its standard error from the residual near the line (the local
     floor, see :func:`fit_lines`); ``bin_noise`` the RMS residual per DFT bin of the whole band;
-    ``inflation[j]`` how much the line's estimate suffers from its neighbours (1 = alone).
+    ``inflation[j]`` how much the line's estimate suffers from its neighbours (1 = alone);
+    ``noise_dof[j]`` the complex degrees of freedom of the noise estimate behind ``std[j]`` (the
+    residual bins of its window less the lines fitted there, or the band's when the window has
+    too few), which sets the null distribution of ``|c| / std``
+    (:func:`diagnostics.attribution.line_statistics.line_tail_probability`).
     """
 
     orders: np.ndarray
@@ -82,6 +86,7 @@ class LineFit:
     std: np.ndarray
     bin_noise: float
     inflation: np.ndarray | None = None
+    noise_dof: np.ndarray | None = None
 
 
 def fit_lines(dft: np.ndarray, revolutions: int, n_samples: int, band: tuple[float, float],
@@ -132,7 +137,8 @@ def fit_lines(dft: np.ndarray, revolutions: int, n_samples: int, band: tuple[flo
                                             min_dof=min_noise_dof))
     # Variance inflation: how much a line's estimate suffers from its neighbours (1 = alone).
     inflation = np.maximum(diag * gram_diag, 1.0)
-    return LineFit(orders, coef, std, math.sqrt(bin_var), inflation)
+    noise_dof = local_noise_dof(k / r, orders, noise_window_orders, min_dof=min_noise_dof)
+    return LineFit(orders, coef, std, math.sqrt(bin_var), inflation, noise_dof)
 
 
 def local_bin_variance(resid: np.ndarray, bin_orders: np.ndarray, orders: np.ndarray,
@@ -155,6 +161,24 @@ def local_bin_variance(resid: np.ndarray, bin_orders: np.ndarray, orders: np.nda
     band_var = float(cum[-1]) / max(resid.size - fitted.size, 1)
     local = (cum[hi] - cum[lo]) / np.maximum(dof, 1)
     return np.where(dof >= min_dof, local, band_var)
+
+
+def local_noise_dof(bin_orders: np.ndarray, orders: np.ndarray, half_width: float,
+                    fitted: np.ndarray | None = None, *,
+                    min_dof: int = DEFAULT_SETTINGS.min_noise_dof) -> np.ndarray:
+    """Complex degrees of freedom of each line's noise estimate in :func:`local_bin_variance`.
+
+    The window's bins less the lines fitted in it, or the band's bins less all its lines when
+    the window has fewer than ``min_dof`` (the fallback :func:`local_bin_variance` takes).
+    """
+    fitted = orders if fitted is None else fitted
+    lo = np.searchsorted(bin_orders, orders - half_width, side="left")
+    hi = np.searchsorted(bin_orders, orders + half_width, side="right")
+    n_lines = (np.searchsorted(fitted, orders + half_width, side="right")
+               - np.searchsorted(fitted, orders - half_width, side="left"))
+    dof = (hi - lo) - n_lines
+    band_dof = max(bin_orders.size - fitted.size, 1)
+    return np.where(dof >= min_dof, dof, band_dof).astype(float)
 
 
 def dirichlet_least_squares(y: np.ndarray, bins: np.ndarray, positions: np.ndarray,

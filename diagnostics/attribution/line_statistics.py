@@ -16,6 +16,30 @@ computed here with the Lugannani-Rice saddlepoint formula (Butler, *Saddlepoint 
 with Applications*, 2007, Sec. 1.2), accurate to a few percent of the probability far into the
 tail where a simulation would need billions of draws. Written by hand: SciPy has no distribution
 for weighted sums of exponentials.
+
+Estimated noise (short records). ``var`` is not known: it is the residual power within
+``noise_window_orders`` of the line over its ``d`` complex degrees of freedom (a cell-averaging
+CFAR), only ``d = 8-20`` bins in a record of 20-40 revolutions. Then ``d var_hat / var ~
+Gamma(d, 1)``, independent of the line's own bin, and the measured ratio
+``x = |c|^2 / var_hat = (|c|^2 / var) / (var_hat / var)`` is an ``F(2, 2d)`` variable with the
+closed-form tail
+
+    P(x >= x0) = (1 + x0 / d)^(-d)
+
+(the false-alarm probability of a cell-averaging CFAR with a square-law detector over ``d``
+reference cells: Richards, *Fundamentals of Radar Signal Processing*, 2005, Ch. 7; ``x`` is
+``(chi2_2 / 2) / (chi2_2d / 2d)``, Fisher's ``F`` with 2 and ``2d`` degrees of freedom). It tends to
+``exp(-x0)`` as ``d -> inf``, but at 11 dB (``x0 = 12.6``) with ``d = 10`` it is ``2.9e-4``
+against ``3.4e-6``: 85 times heavier. Every detection rule of the attribution was designed on the
+``Exp(1)`` null, so each measured ratio is mapped to the ``Exp(1)`` variable of the same tail
+probability (the probability integral transform),
+
+    y = -ln P(x >= x0) = d ln(1 + x0 / d),
+
+:func:`exp_equivalent_power`; ``y`` is ``Exp(1)`` under noise whatever ``d`` is, so the line
+thresholds, the top-K sums and :func:`noise_probability` keep their designed false-alarm rates
+on records of any length (the residual windows of neighbouring lines overlap, so the ``y`` of one
+family are not quite independent: the energy detector treats them as independent, as before).
 """
 
 from __future__ import annotations
@@ -101,12 +125,57 @@ def _lugannani_rice(s: float, w: np.ndarray) -> float:
     return float(min(max(tail, 0.0), 1.0))
 
 
+def line_tail_probability(snr_db: float, noise_dof: float) -> float:
+    """``P(x >= x0)`` for a noise-only line whose power over its *estimated* noise is ``x0``.
+
+    Parameters
+    ----------
+    snr_db : float
+        ``10 log10 x0`` (equal to the line's ``20 log10(amplitude / noise)``), dB.
+    noise_dof : float
+        Complex degrees of freedom ``d`` of the noise estimate (``inf``: the noise is known).
+
+    Returns
+    -------
+    float
+        ``(1 + x0/d)^(-d)`` (module docstring), ``exp(-x0)`` for ``d = inf``.
+    """
+    return math.exp(-exp_equivalent_power(snr_db, noise_dof))
+
+
+def exp_equivalent_power(snr_db: float, noise_dof: float) -> float:
+    """The ``Exp(1)`` power ratio with the same noise tail as ``x0`` over a ``d``-dof estimate.
+
+    ``y = d ln(1 + x0 / d)`` (module docstring); ``y <= x0``, equal for ``d = inf``; ``-inf`` dB
+    stays 0 and ``+inf`` stays ``inf``.
+    """
+    if not math.isfinite(snr_db):
+        return math.inf if snr_db > 0 else 0.0
+    x0 = 10.0 ** (snr_db / 10.0)
+    if not (noise_dof > 0):
+        raise InputError(f"a noise estimate needs a positive number of degrees of freedom "
+                         f"(given {noise_dof!r})")
+    if math.isinf(noise_dof):
+        return x0
+    return noise_dof * math.log1p(x0 / noise_dof)
+
+
+def exp_equivalent_db(snr_db: float, noise_dof: float) -> float:
+    """:func:`exp_equivalent_power` in dB (``10 log10 y``): the SNR a line would need against a
+    known noise to be as improbable under noise as ``snr_db`` is against a ``d``-dof estimate."""
+    y = exp_equivalent_power(snr_db, noise_dof)
+    if y == 0.0:
+        return -math.inf
+    return 10.0 * math.log10(y)
+
+
 def noise_probability(strongest_snr_db: float, n_candidates: int) -> float:
     """Chance that white noise gives one of ``n`` fitted lines an SNR of ``strongest_snr_db``.
 
     A fitted complex amplitude of pure noise has ``|c|^2 / var ~ Exp(1)``, so one line exceeds
     ``z = 10^(SNR/20)`` with probability ``exp(-z^2)``, and the strongest of ``n`` independent
-    ones with ``1 - (1 - exp(-z^2))^n``.
+    ones with ``1 - (1 - exp(-z^2))^n``. Against an estimated noise, give the line's
+    :func:`exp_equivalent_db`.
     """
     if not math.isfinite(strongest_snr_db):
         return 1.0

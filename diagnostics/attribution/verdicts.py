@@ -6,8 +6,14 @@ with a member detected on its own is explained by that member, and only first-or
 detect, so one fault's lines do not make a second attribution. Every member detected on its own
 is reported (double faults stay visible). Members whose families coincide (the same fractional
 orders, ``Z_s = Z_p``) are told apart by the planet-pass windows when a tachometer gives them
-(a planet run-out lives in one planet's window, a sun run-out in all), else reported as
-ambiguous, the confidence shared between them. The caller ranks the attributions: most
+(a planet run-out lives in one planet's window, a sun run-out in all), else reported as a
+split: one attribution per member, each naming the others in ``coincides_with``. A confidence is
+always the detection probability of the family (one minus the chance that noise explains its
+evidence), never a share of it: a 50 % split between two coinciding members is not a 50 %
+detection. An attribution carries the evidence that made it
+(:func:`~diagnostics.attribution.families.evidence_of`); a family with none is not attributed.
+Members the record cannot judge (a family with every line on the whole-order grid) are listed by
+:func:`unjudged_members`. The caller ranks the attributions: most
 confident first and, between equally confident ones, strongest evidence first (the noise p-value
 of any clear family rounds to 1, so the ranking falls to the SNR of its strongest line).
 """
@@ -41,6 +47,7 @@ class AttributionResult:
 
     attributions: tuple[Attribution, ...]
     ambiguities: tuple[str, ...]
+    unjudged: tuple[tuple[str, str], ...] = ()
 
 
 def attribute_families(analysis: FamilyAnalysis,
@@ -87,16 +94,44 @@ def attribute_families(analysis: FamilyAnalysis,
                                f"windows show the modulation in "
                                f"{'one planet' if decided == 'planet' else 'every planet'}, "
                                f"so it is attributed to the {decided}")
-            attributions.append(attribution_from(families[m], env,
-                                                 settings.coincidence_confidence, planet_known,
-                                                 decided, settings))
+            attributions.append(attribution_from(
+                families[m], env, 1.0, planet_known, decided, settings).model_copy(update={
+                    "coincides_with": tuple(g for g in group if g != decided),
+                    "decided_by": "planet-pass windows"}))
         else:
             ambiguities.append(f"the {' and '.join(group)} sideband families coincide: these lines "
                                "could come from either (a tachometer would let the planet-pass "
-                               "windows tell them apart)")
-            attributions.extend(attribution_from(families[g], env, 1.0 / len(group),
-                                                 planet_known, g, settings) for g in group)
-    return AttributionResult(tuple(attributions), tuple(ambiguities))
+                               "windows tell them apart); the attribution is split between "
+                               "them, each at the family's detection probability")
+            attributions.extend(attribution_from(
+                families[g], env, 1.0, planet_known, g, settings).model_copy(update={
+                    "coincides_with": tuple(o for o in group if o != g)}) for g in group)
+    # No confidence without evidence: a family whose detection left nothing to show is not an
+    # attribution (evidence_of gives every detection its lines or its summed power).
+    attributions = [a for a in attributions if a.evidence]
+    return AttributionResult(tuple(attributions), tuple(ambiguities), unjudged_members(analysis))
+
+
+def unjudged_members(analysis: FamilyAnalysis) -> tuple[tuple[str, str], ...]:
+    """Members other than the held one whose run-out this record cannot show as a family.
+
+    Every candidate line ``l H_m + s n H_x/c + k`` within half a resolution bin of the healthy
+    grid ``l H_m + k`` (``H_x/c`` a whole number, e.g. ``Z_r`` a multiple of ``Z_p``, or a
+    fraction closer to a whole order than half a bin of this record) is dropped, so no fitted
+    line can reveal the run-out (the held member is :func:`~diagnostics.attribution.baseline.
+    judge_held_members`' to report).
+    """
+    orders = analysis.orders
+    out = []
+    for m, h in orders.members.items():
+        if m in orders.held or analysis.families[m].judgeable:
+            continue
+        why = ("is a whole order" if abs(h - round(h)) < 1e-9 else
+               f"is within half a resolution bin ({0.5 / analysis.fit.revolutions:.4f} orders) "
+               "of a whole order in this record")
+        out.append((m, f"H_{m[0]}/c = {h:.4f} {why}: every line of its family falls on the "
+                       "healthy whole-order grid, so its run-out shows no line of its own"))
+    return tuple(out)
 
 
 def coincidence_notes(orders: MemberOrders) -> list[str]:
@@ -135,6 +170,8 @@ def attribution_from(family: FamilyEvidence, envelope: EnvelopeAnalysis,
     planet = None
     if source == "planet" and planet_known:
         planet = named_planet(envelope.planet_shares, settings)
+    # share_of_confidence: 1 except for callers that still scale it (a detection probability
+    # is not shared between coinciding members: the split is in ``coincides_with``).
     confidence = (1.0 - family.p_noise) * share_of_confidence
     return Attribution(
         source=source, planet=planet, confidence=round(confidence, 4),
