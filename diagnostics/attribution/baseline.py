@@ -114,8 +114,8 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
                 f"(H_{m[0]}/c = {record.orders.members[m]:g}): it cannot be judged without a "
                 "baseline record of the same gearbox")
             unjudged.append((m, f"held member (H_{m[0]}/c = {record.orders.members[m]:g}): its "
-                                "run-out moves no line off the whole-order grid; give a baseline "
-                                "record of the same gearbox (--baseline) to judge it"))
+                                "run-out moves no line off the whole-order grid; a baseline "
+                                "record of the same gearbox would judge it"))
             continue
         change = baseline_change(record, baseline, m, use_phase, settings)
         if change.changed:

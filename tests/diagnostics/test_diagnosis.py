@@ -166,6 +166,8 @@ def test_held_member_runout_cannot_be_judged_without_a_baseline() -> None:
     assert any("ring" in a and "baseline" in a for a in report.ambiguities)
     ring = next(f for f in report.families if f.member == "ring")
     assert not ring.judgeable
+    assert [u.member for u in report.unjudged] == ["ring"]
+    assert report.judged_members == ("sun", "planet")
 
 
 def test_held_member_runout_is_found_against_a_baseline() -> None:
@@ -204,11 +206,14 @@ def coinciding_gearset():
 @pytest.mark.filterwarnings("ignore::diagnostics.kinematics.GeometryWarning")
 def test_coinciding_families_are_reported_ambiguous(coinciding_gearset: str) -> None:
     """Z_s = Z_p gives H_s/c = H_p/c (Section 3.1): without a tachometer a planet run-out cannot be
-    told from a sun run-out, and the report says so."""
+    told from a sun run-out, and the report says so: a split, each attribution naming the other
+    member, at the family's detection probability (a clear family: near 1, not a 50 % share)."""
     report = run(coinciding_gearset, (fault("planet", 1),), tachometer=False)
     assert set(sources(report)) == {"sun", "planet"}
     assert any("coincide" in a for a in report.ambiguities)
-    assert all(a.confidence <= 0.5 for a in report.attributions)
+    assert {a.source: a.coincides_with for a in report.attributions} == {
+        "sun": ("planet",), "planet": ("sun",)}
+    assert all(a.decided_by is None and a.confidence > 0.99 for a in report.attributions)
 
 
 @pytest.mark.filterwarnings("ignore::diagnostics.kinematics.GeometryWarning")

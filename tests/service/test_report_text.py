@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import pytest
 
-from diagnostics.report import DiagnosisReport, OrdersUsed, RecordSummary
+from diagnostics.report import (
+    Attribution,
+    DiagnosisReport,
+    Evidence,
+    OrdersUsed,
+    RecordSummary,
+    UnjudgedMember,
+)
 from service.report_text import format_report
 
 
@@ -34,3 +41,25 @@ def test_held_carrier_counts_the_reference_shaft_revolutions() -> None:
     (the sun) and its own revolutions, not '0 sun revolutions'."""
     text = format_report(report(carrier_revolutions=0.0, reference_shaft="sun", revolutions=30.0))
     assert "30 sun revolutions" in text
+
+
+def test_an_unjudged_member_qualifies_the_healthy_verdict() -> None:
+    """A held ring without a baseline cannot be judged: the table says what 'healthy' covers and
+    lists the ring with its reason, rather than a bare 'healthy'."""
+    text = format_report(report().model_copy(update={
+        "unjudged": (UnjudgedMember(member="ring", reason="held member, no baseline"),),
+        "judged_members": ("sun", "planet"),
+        "healthy_qualification": "healthy as far as the sun and planet go; ring cannot be "
+                                 "judged from this record"}))
+    assert "verdict: healthy as far as the sun and planet go" in text
+    assert "cannot be judged: ring - held member, no baseline" in text
+    assert "verdict: healthy - no member judged faulty" not in text
+
+
+def test_a_summed_power_evidence_is_shown_as_such() -> None:
+    """An energy detection's evidence is a summed power of several lines, not one line's SNR."""
+    ev = Evidence(order=145.667, family="summed power of the 4 strongest first-order H_p/c lines",
+                  amplitude=0.02, snr_db=15.0, kind="summed-power", lines=4, p_noise=1e-6)
+    att = Attribution(source="planet", confidence=1.0, modulation="am", evidence=(ev,))
+    text = format_report(report().model_copy(update={"attributions": (att,), "healthy": False}))
+    assert "summed power of the 4 strongest first-order H_p/c lines: 15 dB (noise p 1e-06)" in text

@@ -200,10 +200,12 @@
   function memberName(a) { return a.planet == null ? a.source : `${a.source} ${a.planet}`; }
 
   function verdictText(report) {
-    if (!report.attributions.length) return "no member judged faulty";
+    if (!report.attributions.length) return report.healthy_qualification || "no member judged faulty";
     return report.attributions.map((a) =>
       `${memberName(a)}, ${MODULATION[a.modulation] || a.modulation}, confidence ${pct(a.confidence)}` +
-      `, from ${METHOD[a.method] || a.method}`).join("; ");
+      `, from ${METHOD[a.method] || a.method}` +
+      ((a.coincides_with || []).length ? ` (family coincides with the ${a.coincides_with.join(" and ")}` +
+        `${a.decided_by ? `; decided by the ${a.decided_by}` : ": split"})` : "")).join("; ");
   }
 
   function pct(x) { return `${+(100 * x).toFixed(1)} %`; }
@@ -263,6 +265,8 @@
   function notes(report) {
     const items = [
       ...report.warnings.map((w) => node("li", { class: "warning" }, node("strong", {}, "Warning: "), w)),
+      ...(report.unjudged || []).map((u) => node("li", { class: "unjudged" },
+        node("strong", {}, `Cannot be judged: ${u.member}. `), u.reason)),
       ...report.ambiguities.map((w) => node("li", { class: "ambiguity" }, node("strong", {}, "Ambiguity: "), w)),
     ];
     $("notes").replaceChildren(items.length ? node("ul", { class: "notes" }, ...items)
