@@ -797,7 +797,70 @@ def analyse(results: list[dict], runtime_s: float, quick: bool) -> tuple[str, di
         if t_rec:
             out.append(f"Per-record time ({label}, in a worker): median "
                        f"{np.median(t_rec):.1f} s, max {np.max(t_rec):.1f} s.\n")
+    from bench.class_table import class_tables
+
+    out.append("## By record class (the table bench/independent.py prints; `--beside` there "
+               "puts the two benches side by side)\n")
+    out.append(class_tables({"project (simulator)": scored_records(results)}) + "\n")
     return "\n".join(out), verdicts
+
+
+def _spacing(name: str) -> str:
+    """``unequal`` (planets at given angles), else ``in-phase`` when N divides Z_s and Z_r (every
+    planet meshes in the same phase), else ``sequential``, in the words of bench/independent.py."""
+    g = GEARSETS[name]["gearset"]
+    if "planet_angles_deg" in g:
+        return "unequal, sequential"
+    n = g["n_planets"]
+    in_phase = g["sun_teeth"] % n == 0 and g["ring_teeth"] % n == 0
+    return f"equal, {'in-phase' if in_phase else 'sequential'}"
+
+
+def scored(result: dict) -> list:
+    """The record as the common class table reads it (``bench/class_table.py``): the plain
+    diagnosis, and for a held member the diagnosis against its baseline. The target region is the
+    independent bench's (oracle line >= 12 dB or family >= 20 dB); held members have no oracle and
+    take this bench's own region (SNR >= 10 dB and run-out >= 10 um)."""
+    from bench.class_table import Scored
+
+    if result.get("sweep") or result.get("idealised"):
+        return []
+    g = GEARSETS[result["gearset"]]["gearset"]
+    n = g.get("n_planets", len(g.get("planet_angles_deg", ())))
+    member = result["member"]
+    kind = ("healthy" if member is None else "planet" if member == "planet"
+            else "held-gear" if result["held"] else "rotating-gear")
+    key = "with_baseline" if result["held"] else "plain"
+    s = result.get(key)
+    if result.get("error") or not s:
+        outcome = "refused"
+    else:
+        sources = {a["source"] for a in s["attributions"]}
+        if member is None:
+            outcome = "false alarm" if sources else "healthy"
+        else:
+            outcome = ("missed" if not sources else "correct" if sources == {member}
+                       else "wrong member")
+    o = result.get("oracle") or {}
+    line_db, family_db = o.get("oracle_db"), o.get("family_db")
+    if result["held"]:
+        target = result["snr_db"] >= 10.0 and result["runout_um"] >= 10.0
+    else:
+        target = member is not None and line_db is not None and (
+            line_db >= 12.0 or (family_db or -math.inf) >= 20.0)
+    snr = result["snr_db"]
+    return [Scored(classes={"set": f"N={n}, {g['fixed']} fixed",
+                            "spacing": _spacing(result["gearset"]), "record length": "long",
+                            "fault kind": kind,
+                            "SNR band": "0-10 dB" if snr < 10 else "10-20 dB" if snr < 20
+                            else "20-30 dB"},
+                   faulty=member is not None, outcome=outcome, in_target=bool(target),
+                   ideal_line_db=line_db)]
+
+
+def scored_records(results: list[dict]) -> list:
+    """:func:`scored` over a bench's results."""
+    return [s for r in results for s in scored(r)]
 
 
 def _oracle_cell(r: dict) -> str:

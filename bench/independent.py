@@ -66,6 +66,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from class_table import Scored, class_tables  # noqa: E402
 from independent_generator import (  # noqa: E402
     Acquisition,
     Machine,
@@ -241,6 +242,8 @@ def _diagnose(cmd: list[str], env: dict[str, str], record: Path, gearset: Path,
         "attributions": [{k: a.get(k) for k in ("source", "planet", "confidence", "modulation",
                                                  "method")} for a in report["attributions"]],
         "healthy": report.get("healthy"),
+        "unjudged": [u["member"] for u in report.get("unjudged", ())],
+        "healthy_qualification": report.get("healthy_qualification"),
         "ambiguities": list(report.get("ambiguities", ())),
         "warnings": list(report.get("warnings", ())),
         "speed_source": report["record"].get("speed_source"),
@@ -403,10 +406,15 @@ def _named(sel: list[dict[str, Any]]) -> str:
     return pct(named.count("right"), len(named))
 
 
-def _held_silent(sel: list[dict[str, Any]]) -> str:
+def _held_silent(sel: list[dict[str, Any]], qualified: bool | None = None) -> str:
+    """Held-gear run-outs diagnosed without a baseline that read ``healthy: true`` (``qualified``
+    True/False: only those whose report does / does not list the held member as unjudged)."""
     held = [r for r in sel if r["truth"]["held_fault"] and "diag_no_baseline" in r]
     silent = [r for r in held if r["diag_no_baseline"].get("exit") == 0
               and r["diag_no_baseline"].get("healthy") is True]
+    if qualified is not None:
+        silent = [r for r in silent
+                  if (r["spec"]["member"] in r["diag_no_baseline"].get("unjudged", ())) == qualified]
     return pct(len(silent), len(held))
 
 
@@ -426,18 +434,39 @@ POOLED = [
     ("planet named right, planet attributions with a carrier tachometer (>= 95 %)", _named),
     ("refused (exit != 0)", lambda sel: pct(sum(outcome(r) == "refused" for r in sel), len(sel))),
     ("held-gear run-outs without a baseline reading healthy: true", _held_silent),
+    ("  ... with the held member listed as unjudged", lambda sel: _held_silent(sel, True)),
+    ("  ... without that qualification (0)", lambda sel: _held_silent(sel, False)),
 ]
 
 
+def scored(result: dict[str, Any]) -> Scored:
+    """The record as the common class table reads it (:mod:`class_table`)."""
+    s = result["spec"]
+    ideal = (result.get("truth") or {}).get("ideal") or {}
+    return Scored(classes={"set": f"N={s['n_planets']}, {s['fixed']} fixed",
+                           "spacing": s["spacing"], "record length": s["length"],
+                           "fault kind": s["kind"], "SNR band": snr_band(result)},
+                  faulty=s["member"] is not None, outcome=outcome(result),
+                  in_target=s["member"] is not None and in_target(result),
+                  ideal_line_db=ideal.get("strongest_line_db"))
+
+
 def report(results: list[dict[str, Any]], runtime_s: float, seed: int, code: str,
-           count: int | None = None) -> str:
-    """The tables and pooled figures as Markdown."""
+           count: int | None = None, beside: list[Scored] | None = None) -> str:
+    """The tables and pooled figures as Markdown (``beside``: the project's attribution bench's
+    records, scored for the common class table)."""
     took = "" if math.isnan(runtime_s) else f", {runtime_s / 60:.1f} min"
     out = [f"# Independent benchmark (seed {seed}, {len(results)} records, diagnosis from "
            f"{code}{took})\n"]
     for name in CLASSES:
         out.append(f"## By {name}\n")
         out.append(table([name] + HEADER[1:], class_rows(results, name)) + "\n")
+    benches = {"independent": [scored(r) for r in results]}
+    if beside:
+        benches["project (simulator)"] = beside
+    out.append("## By record class, " + ("beside the project's own attribution bench"
+                                         if beside else "common table") + "\n")
+    out.append(class_tables(benches) + "\n")
     out.append("## Correct in the target region, by fault kind and tachometer\n")
     tachs = sorted({r["spec"]["tach"] for r in results})
     rows = []
@@ -503,10 +532,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tach", choices=list(TACHS), help="give every record this tachometer")
     p.add_argument("--kind", choices=list(KINDS), help="give every record this fault kind")
     p.add_argument("--from-dump", help="print the tables of an earlier --dump instead of running")
+    p.add_argument("--beside", help="a `bench/attribution.py --dump` file: its records go beside "
+                                    "these in the common table by record class")
     args = p.parse_args(argv)
+    beside = None
+    if args.beside:
+        import attribution
+        beside = attribution.scored_records(json.loads(Path(args.beside).read_text()))
     if args.from_dump:
         results = json.loads(Path(args.from_dump).read_text())
-        print(report(results, math.nan, args.seed, args.code, args.count or COUNT))
+        print(report(results, math.nan, args.seed, args.code, args.count or COUNT, beside))
         return 0
     count = args.count or (QUICK_COUNT if args.quick else COUNT)
     specs = draw_specs(args.seed, count, args.drift_max, tuple(args.window_width))
@@ -533,7 +568,7 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(workdir, ignore_errors=True)
     results.sort(key=lambda r: r["spec"]["index"])
     runtime = time.perf_counter() - t0
-    print(report(results, runtime, args.seed, args.code, count))
+    print(report(results, runtime, args.seed, args.code, count, beside))
     if args.dump:
         Path(args.dump).write_text(json.dumps(results, indent=1, default=str))
     return 0
