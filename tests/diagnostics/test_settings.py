@@ -31,6 +31,7 @@ INVALID: dict[str, object] = {
     "harmonic_headroom_orders": -1.0,
     "line_half_width_bins": 0.0,
     "merge_bins": 0.0,
+    "plausible_shift_per_planet": 0,            # no shift at all: only k = 0 lines
     "noise_window_orders": 0.0,
     "min_noise_dof": 0,
     "dynamic_range": 2.0,                       # a floor above the mesh line
