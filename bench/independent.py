@@ -519,7 +519,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--count", type=int, default=None, help=f"records (default {COUNT})")
     p.add_argument("--quick", action="store_true", help=f"{QUICK_COUNT} records")
     p.add_argument("--workers", type=int, default=WORKERS)
-    p.add_argument("--dump", help="write every record's spec, truth and diagnosis as JSON")
+    p.add_argument("--dump", help="write every record's spec, truth and diagnosis as JSON "
+                                  "(rewritten after each record)")
     p.add_argument("--code", default=str(ROOT), help="checkout whose diagnosis is run (PYTHONPATH)")
     p.add_argument("--sidebands", default=str(Path(sys.executable).parent / "sidebands"),
                    help="the sidebands command")
@@ -562,6 +563,8 @@ def main(argv: list[str] | None = None) -> int:
             for i, fut in enumerate(as_completed(futures), start=1):
                 r = fut.result()
                 results.append(r)
+                if args.dump:   # after every record: an interrupted run keeps what it did
+                    Path(args.dump).write_text(json.dumps(results, indent=1, default=str))
                 print(f"[{i}/{len(specs)}] #{r['spec']['index']} {r['spec']['kind']}: {outcome(r)}",
                       file=sys.stderr, flush=True)
     finally:
