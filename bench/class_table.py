@@ -75,7 +75,7 @@ def class_row(bench: str, value: str, sel: Sequence[Scored]) -> list[str]:
     if missed:
         ideal = [r.ideal_line_db for r in missed if r.ideal_line_db is not None]
         cell += f" ({sum(r.in_target for r in missed)} in target"
-        cell += f"; {median(ideal):.0f} dB)" if ideal else ")"
+        cell += f"; {round(median(ideal)):d} dB)" if ideal else ")"
     return [bench, value, str(len(faulty)),
             pct(sum(r.outcome == "correct" for r in faulty), len(faulty)),
             pct(sum(r.outcome == "correct" for r in target), len(target)), cell,
