@@ -61,6 +61,30 @@ def looks_like_text(head: bytes) -> bool:
     return all(ch >= " " or ch in "\t\n\r" for ch in text)
 
 
+#: Header lines a delimited-number file may start with before its first row of numbers.
+HEADER_LINES = 8
+
+
+def looks_like_numbers(head: bytes) -> bool:
+    """Whether the first bytes of a file hold a row of delimited numbers within their first
+    :data:`HEADER_LINES` + 1 non-blank lines: text a delimited-number file can be (prose, or
+    filler bytes, is text but no recording). Lenient on purpose, a sniff and not the reader:
+    a row's cells are split at any of ``,`` ``;`` tab and blanks."""
+    if not looks_like_text(head):
+        return False
+    lines = bytes(head).decode("utf-8", "ignore").splitlines()
+    if len(head) >= SNIFF_BYTES:
+        lines = lines[:-1]          # the head may end inside its last line
+    for line in [ln for ln in lines if ln.strip()][:HEADER_LINES + 1]:
+        cells = [c for c in re.split(r"[,;\t ]+", line.strip()) if c]
+        try:
+            [float(c) for c in cells]
+        except ValueError:
+            continue
+        return bool(cells)
+    return False
+
+
 def read_text(source: Source, *, name: str | None = None,
               options: ReadOptions | None = None) -> Recording:
     """Read a recording from a delimited text file.

@@ -4,21 +4,19 @@ from __future__ import annotations
 
 import asyncio
 import math
-import re
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 
 from diagnostics.errors import InputError
 from diagnostics.recordings import sniff_format
-from diagnostics.recordings.text_format import looks_like_text
+from diagnostics.recordings.text_format import looks_like_numbers
 from service.http import jobs
 from service.http.dependencies import PoolDep, require_api_key
 from service.http.errors import DIAGNOSIS_SUPPLY, RouteInputError
 from service.http.routes.common import error_responses, parse_tables
 from service.http.schemas import DiagnosisResult, diagnosis_form_schema
 from service.http.uploads import (
-    SNIFF_BYTES,
     Form,
     FormError,
     UploadedFile,
@@ -135,34 +133,12 @@ def _read_options(form: Form) -> dict[str, Any]:
     return options
 
 
-def _numeric_text(head: bytes) -> bool:
-    """Whether the first bytes are delimited numbers (after at most a few header lines): what
-    the text reader can read. Prose, or a file of filler bytes, is not a recording (415)."""
-    if not looks_like_text(head):
-        return False
-    lines = head.decode("utf-8", "ignore").splitlines()
-    if len(head) >= SNIFF_BYTES:
-        lines = lines[:-1]          # the head may end inside its last line
-    for line in [ln for ln in lines if ln.strip()][:_HEADER_LINES + 1]:
-        cells = [c for c in re.split(r"[,;\t ]+", line.strip()) if c]
-        try:
-            [float(c) for c in cells]
-        except ValueError:
-            continue
-        return bool(cells)
-    return False
-
-
-#: Header lines a delimited-text upload may start with before its numbers.
-_HEADER_LINES = 8
-
-
 def _checked(upload: UploadedFile) -> str:
     """The spool path of an upload that has content in a format read (told by its bytes)."""
     if upload.size == 0:
         raise FormError(422, f"{upload.label} is empty (0 bytes): send a CSV or MCAP "
                              "recording (or MATLAB .mat, TDMS, WAV, delimited text)")
-    if sniff_format(upload.head) is None and not _numeric_text(upload.head):
+    if sniff_format(upload.head) is None and not looks_like_numbers(upload.head):
         raise FormError(415, f"{upload.label} is neither MCAP (it does not start with the MCAP "
                              "magic bytes) nor CSV (its first line is not a header starting "
                              "with time_s), nor MATLAB .mat, TDMS or WAV (no such header), nor "
