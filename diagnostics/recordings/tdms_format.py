@@ -61,17 +61,11 @@ def read_tdms(source: Source, *, name: str | None = None,
     label = None if is_path(source) else where
     fh = as_file(source, where)
     head = head_of(fh, where)
-    if not head.startswith(TDMS_MAGIC):
-        raise RecordingError(f"not a TDMS file: it starts with {quoted(head[:8])}, not "
-                             f"{TDMS_MAGIC!r}", where)
+    _check_magic(head, where)
     try:
         with _library_warnings() as warned:
             tdms = TdmsFile.read(fh)
-        if warned:
-            # npTDMS reads what it can of a file cut short and only logs it: a record missing
-            # its end is refused, not diagnosed as if it were whole.
-            raise RecordingError(f"not a readable TDMS file (truncated?): {warned[0][:80]}",
-                                 where)
+        _refuse_truncated(warned, where)
         found = {f"{g.name}/{c.name}": c for g in tdms.groups() for c in g.channels()}
         channels: dict[str, np.ndarray] = {}
         for key, channel in found.items():
@@ -86,6 +80,19 @@ def read_tdms(source: Source, *, name: str | None = None,
     accel = choose(sizes, options.channel, "channel", "channel", where)
     rate = _increment_rate(found, accel, options, where)
     return build(where, "tdms", rate, channels, options, what="channel", label=label)
+
+
+def _check_magic(head: bytes, where: str) -> None:
+    if not head.startswith(TDMS_MAGIC):
+        raise RecordingError(f"not a TDMS file: it starts with {quoted(head[:8])}, not "
+                             f"{TDMS_MAGIC!r}", where)
+
+
+def _refuse_truncated(warned: list[str], where: str) -> None:
+    """npTDMS reads what it can of a file cut short and only logs it: a record missing its end
+    is refused, not diagnosed as if it were whole."""
+    if warned:
+        raise RecordingError(f"not a readable TDMS file (truncated?): {warned[0][:80]}", where)
 
 
 def _increment_rate(found: dict[str, Any], accel: str | None, options: ReadOptions,
@@ -122,16 +129,13 @@ def iter_tdms_segments(source: Source, max_samples: int, *, name: str | None = N
         yield from sliced(read_tdms(source, name=name, options=options), max_samples)
         return
     head = head_of(source, where)
-    if not head.startswith(TDMS_MAGIC):
-        raise RecordingError(f"not a TDMS file: it starts with {quoted(head[:8])}, not "
-                             f"{TDMS_MAGIC!r}", where)
+    _check_magic(head, where)
     try:
         with _library_warnings() as warned:
             tdms = TdmsFile.open(source)
         if warned:
             tdms.close()
-            raise RecordingError(f"not a readable TDMS file (truncated?): {warned[0][:80]}",
-                                 where)
+            _refuse_truncated(warned, where)
     except RecordingError:
         raise
     except Exception as exc:  # noqa: BLE001 - as in read_tdms
