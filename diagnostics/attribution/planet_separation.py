@@ -109,8 +109,8 @@ def envelope_analysis(family: FamilyEvidence, analysis: FamilyAnalysis, signal: 
     if view is not None and view.planet_angles_rad.size > 1 and _in_windows(fault, theta, view):
         x = signal.signal[: revolutions * signal.samples_per_rev]
         shares, am, fm = separated_analysis(x, revolutions, start_rev, mesh_order, view,
-                                            [r.candidate.order for r in family.significant
-                                             if r.candidate.harmonic == 1], settings)
+                                            [r.candidate.order for r in _first_harmonic(family)],
+                                            settings)
         return EnvelopeAnalysis(shares, _fm_fraction(am, fm))
     m = fit.transform_length
     band = settings.envelope_band_orders
@@ -122,11 +122,20 @@ def envelope_analysis(family: FamilyEvidence, analysis: FamilyAnalysis, signal: 
                                                float(np.sum(proj.imag ** 2))))
 
 
+def _first_harmonic(family: FamilyEvidence) -> list[LineReading]:
+    """The family's lines about the first mesh harmonic that the envelope can rest on: its
+    significant ones, or, for a family detected by lines none of which is significant alone (the
+    faint-lines and summed-power rules), the lines that detection rested on; without them a
+    detected family would have no envelope and its planet could never be named."""
+    lines = [r for r in family.significant if r.candidate.harmonic == 1]
+    return lines or [r for r in family.detecting if r.candidate.harmonic == 1]
+
+
 def _envelope_lines(family: FamilyEvidence) -> list[LineReading]:
     """The lines the envelope is built from: shared lines carry a neighbour's energy too, so the
     family's own, unless every line is shared (coinciding families, Z_s = Z_p)."""
-    lines = [r for r in family.significant if r.candidate.harmonic == 1 and not r.shared]
-    return lines or [r for r in family.significant if r.candidate.harmonic == 1]
+    lines = _first_harmonic(family)
+    return [r for r in lines if not r.shared] or lines
 
 
 def _in_windows(fault: np.ndarray, theta: np.ndarray, view: PlanetView) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -62,6 +63,18 @@ def test_a_phase_modulated_planet_is_called_fm() -> None:
     env = envelope(planet_record(2, fm=0.05))
     assert named_planet(env.planet_shares) == 2
     assert modulation_kind(env.fm_fraction) == "fm"
+
+
+def test_a_family_detected_without_a_significant_line_still_names_its_planet() -> None:
+    """The faint-lines and summed-power rules detect a family whose lines are each below the
+    significance level (a short record's planet-pass spread family): the lines the detection
+    rested on carry the envelope, so the planet's window is still weighed and named."""
+    signal = planet_record(3, am=0.05)
+    analysis = family_evidence(signal, MemberOrders.of(PAPER))
+    family = dataclasses.replace(analysis.families["planet"], significant=())
+    assert family.detecting
+    env = envelope_analysis(family, analysis, signal, PlanetView(PAPER.planet_angles_rad))
+    assert named_planet(env.planet_shares) == 3
 
 
 def test_without_the_planets_positions_no_shares_are_given() -> None:
