@@ -23,6 +23,10 @@ _EXPORTS = {
     "CharacteristicOrders": "diagnostics.kinematics",
     "GeometryWarning": "diagnostics.kinematics",
     "member_speeds": "diagnostics.kinematics",
+    # the rest of the machine: further stages and known lines
+    "MachineDescription": "diagnostics.known_lines",
+    "KnownLine": "diagnostics.known_lines",
+    "known_lines": "diagnostics.known_lines",
     # recordings
     "Recording": "diagnostics.recordings.recording",
     "read_recording": "diagnostics.recordings.file_io",
@@ -45,6 +49,7 @@ _EXPORTS = {
     "Attribution": "diagnostics.report",
     "Evidence": "diagnostics.report",
     "FamilySummary": "diagnostics.report",
+    "KnownLineSummary": "diagnostics.report",
     # errors
     "InputError": "diagnostics.errors",
     "RecordingError": "diagnostics.errors",

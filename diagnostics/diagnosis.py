@@ -56,6 +56,7 @@ from diagnostics.attribution.planet_separation import PlanetView, envelope_analy
 from diagnostics.attribution.verdicts import AttributionResult, attribute_families
 from diagnostics.errors import InputError, InsufficientDataError
 from diagnostics.kinematics import GearSet, Member, OperatingPoint, member_speeds
+from diagnostics.known_lines import KnownLine, MachineDescription, known_lines
 from diagnostics.orders.indicators import condition_indicators
 from diagnostics.orders.mesh_lines import (
     MeshLineCheck,
@@ -76,6 +77,7 @@ from diagnostics.recordings.recording import Recording
 from diagnostics.report import (
     Attribution,
     DiagnosisReport,
+    KnownLineSummary,
     OrdersUsed,
     RecordSummary,
     UnjudgedMember,
@@ -93,6 +95,9 @@ class GearContext:
     planet1_offset_deg: float = 0.0
     tachometer_member: str | None = None
     pulses_per_revolution: int = 1
+    #: The rest of the gearbox: further stages and known lines (``[[stages]]``,
+    #: ``[known_lines]``).
+    machine: MachineDescription = MachineDescription()
 
     @property
     def tachometer_locates_planets(self) -> bool:
@@ -199,7 +204,9 @@ def gear_context(recording: Recording, tables: dict[str, Any] | None = None,
     ppr = tacho.pulses_per_revolution
     if sensor.tachometer_pulses_per_revolution is not None:
         ppr = sensor.tachometer_pulses_per_revolution
-    return GearContext(gs, op, sensor.planet1_offset_deg, member, ppr)
+    machine = validated(MachineDescription,
+                        {k: data[k] for k in ("stages", "known_lines") if k in data}, where)
+    return GearContext(gs, op, sensor.planet1_offset_deg, member, ppr, machine)
 
 
 @dataclass(frozen=True)
@@ -284,10 +291,13 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     orders = MemberOrders.of(context.gearset)
     with _naming(recording.source):
         tracked = analyse_record(recording, context, settings)
+        # Too short a record is refused as such before its mesh lines are looked for: one or two
+        # revolutions cannot resolve them, and a "no mesh line" message would blame the facts.
+        length_warnings = check_record_length(tracked, orders, recording.source, settings)
         check_machine(tracked, context.gearset, recording.source, settings, recording)
-        warnings = [*tracked.warnings, *check_record_length(tracked, orders, recording.source,
-                                                            settings)]
-        analysis = family_evidence(tracked.signal, orders, settings)
+        warnings = [*tracked.warnings, *length_warnings]
+        known = machine_lines(tracked, context)
+        analysis = family_evidence(tracked.signal, orders, settings, known)
         found = attribute(analysis, tracked, context, settings)
     base_tracked, base_analysis = None, None
     if baseline is not None:
@@ -305,7 +315,8 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
                                  baseline.source) from exc
             check_same_speed(tracked, base_tracked, settings, baseline.source)
             if orders.held:
-                base_analysis = family_evidence(base_tracked.signal, orders, settings)
+                base_analysis = family_evidence(base_tracked.signal, orders, settings,
+                                                machine_lines(base_tracked, base_context))
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
     use_phase = base_tracked is not None and context.tachometer_locates_planets and \
         (baseline_context or context).tachometer_locates_planets and \
@@ -318,6 +329,14 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
                              [*found.ambiguities, *held.ambiguities], warnings, values,
                              [*found.unjudged, *held.unjudged])
     return Diagnosis(report, analysis.families, tracked.signal)
+
+
+def machine_lines(tracked: TrackedRecord, context: GearContext) -> tuple[KnownLine, ...]:
+    """The known lines of the rest of the machine in the record's orders (none declared: ())."""
+    if not context.machine.declares_lines:
+        return ()
+    return known_lines(context.machine, context.gearset, tracked.signal.speed_range_hz,
+                       tracked.signal.max_order)
 
 
 @contextmanager
@@ -780,4 +799,8 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
                           planet_pass=o.planet_pass),
         attributions=tuple(ranked), ambiguities=tuple(ambiguities), warnings=tuple(warnings),
         indicators=indicator_values, families=summarize(analysis.families), healthy=not ranked,
-        unjudged=missing, judged_members=judged, healthy_qualification=qualification)
+        unjudged=missing, judged_members=judged, healthy_qualification=qualification,
+        known_lines=tuple(KnownLineSummary(order=round(k.line.order, 6), label=k.line.label,
+                                           source=k.line.source, amplitude=k.amplitude,
+                                           snr_db=k.snr_db, explains=k.explains)
+                          for k in analysis.known))

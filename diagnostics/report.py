@@ -106,6 +106,25 @@ class FamilySummary(BaseModel):
     detection_rule: str | None = None
 
 
+class KnownLineSummary(BaseModel):
+    """A line the rest of the machine is declared to make, inside an analysed band
+    (``[[stages]]``, ``[known_lines]``: :mod:`diagnostics.known_lines`): labelled, never
+    sideband evidence."""
+
+    model_config = _FROZEN
+
+    #: Order of the reference shaft (the centre of the interval a fixed-frequency line sweeps).
+    order: float
+    label: str
+    source: Literal["shaft", "stage mesh", "line frequency", "bearing"]
+    #: Fitted amplitude and SNR over the local noise (None: not fitted, on the healthy grid or
+    #: sweeping more than a bin with the speed).
+    amplitude: float | None = None
+    snr_db: float | None = None
+    #: Candidate sideband lines it explains, ``"member: label"``: taken out of the evidence.
+    explains: tuple[str, ...] = ()
+
+
 class UnjudgedMember(BaseModel):
     """A member the record cannot judge, and why (held without a baseline, or its family on
     the whole-order grid of this record)."""
@@ -138,3 +157,5 @@ class DiagnosisReport(BaseModel):
     #: When ``healthy`` and some member is unjudged: what ``healthy`` covers, in words (e.g.
     #: "healthy as far as the sun and planet go; the ring cannot be judged"); None otherwise.
     healthy_qualification: str | None = None
+    #: Lines of the rest of the machine in the analysed bands (declared in the gear-set file).
+    known_lines: tuple[KnownLineSummary, ...] = ()

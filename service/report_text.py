@@ -43,6 +43,11 @@ def format_report(report: DiagnosisReport) -> str:
         lines.append("verdict: healthy - no member judged faulty")
     for u in report.unjudged:
         lines.append(f"cannot be judged: {u.member} - {u.reason}")
+    for k in report.known_lines:
+        if k.explains or k.snr_db is not None:
+            snr = "" if k.snr_db is None else f", {k.snr_db:.0f} dB"
+            took = f"; explains {', '.join(k.explains)}" if k.explains else ""
+            lines.append(f"known line: {k.order:.3f} {k.label} ({k.source}{snr}){took}")
     lines += [f"ambiguity: {a}" for a in report.ambiguities]
     lines += [f"warning: {w}" for w in report.warnings]
     lines.append("indicators: " + ", ".join(f"{k} {v:.4g}" for k, v in report.indicators.items()))

@@ -22,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from diagnostics.errors import InputError
 from diagnostics.kinematics import GearSet, OperatingPoint
+from diagnostics.known_lines import KnownLinesSection, Stage
 from diagnostics.validation import validated
 
 Convention = Literal["physical", "paper"]
@@ -235,6 +236,10 @@ class Scenario(BaseModel):
     physics: PhysicsSection = PhysicsSection()
     faults: Annotated[tuple[Fault, ...], Field(strict=False)] = ()
     sensor: SensorOptions = SensorOptions()
+    #: The rest of the gearbox, for the diagnosis of the record (not simulated: the model is
+    #: the planetary set alone); carried in the record's scenario.
+    stages: Annotated[tuple[Stage, ...], Field(strict=False)] = ()
+    known_lines: KnownLinesSection = KnownLinesSection()
 
     @model_validator(mode="after")
     def _faults_fit_gearset(self) -> Scenario:
@@ -259,7 +264,8 @@ class Scenario(BaseModel):
         return json.loads(self.model_dump_json())
 
 
-SECTIONS = ("gearset", "operating", "model", "physics", "faults", "sensor")
+SECTIONS = ("gearset", "operating", "model", "physics", "faults", "sensor", "stages",
+            "known_lines")
 
 
 def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scenario:

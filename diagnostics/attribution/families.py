@@ -57,6 +57,13 @@ Method (the thresholds are fields of :class:`diagnostics.settings.DiagnosisSetti
    lines sit at the multiples of N next to ``l H_m``) stands ``harmonic_presence_factor`` over
    its band's median carries no evidence: there is no mesh line to modulate.
 
+   Known lines (issue 11, Build 2): a line the rest of the machine is declared to make (a
+   further stage's mesh, a shaft harmonic, the mains, a bearing defect frequency:
+   :mod:`diagnostics.known_lines`) is fitted as a column of its band, so its energy does not
+   leak into its neighbours, and a candidate it explains (within ``merge_bins``, or within the
+   order interval a fixed-frequency line sweeps with the speed) is labelled with it
+   (:attr:`LineReading.explained_by`) and is never evidence.
+
    The rule that detected a family is kept with it (:attr:`FamilyEvidence.rule`), and with the
    lines it rested on: an attribution always carries the evidence that made it, the energy
    detector's summed power as an evidence entry of its own (``kind = "summed-power"``).
@@ -68,7 +75,7 @@ Steps 4-5 (planet and AM/FM) are :mod:`diagnostics.attribution.planet_separation
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -80,11 +87,14 @@ from diagnostics.attribution.line_statistics import (
     top_sum_survival,
 )
 from diagnostics.kinematics import GearSet
+from diagnostics.known_lines import KnownLine
 from diagnostics.orders.order_tracking import AngleSignal
 from diagnostics.report import Evidence, FamilySummary
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 
 MEMBERS = ("sun", "ring", "planet")
+#: The owner of a known line's column in a band fit (not a member: it shares no family).
+KNOWN = "known"
 
 
 @dataclass(frozen=True)
@@ -159,7 +169,7 @@ class LineReading:
     ``snr_db`` is the measured ``20 log10(amplitude / noise)``; ``noise_dof`` the complex degrees
     of freedom of that noise estimate; ``column`` the fitted line it was read from (harmonic,
     column); ``plausible`` whether the line can be a run-out's evidence at all (module
-    docstring).
+    docstring); ``explained_by`` the known line of the machine it is (then never plausible).
     """
 
     candidate: Candidate
@@ -170,6 +180,7 @@ class LineReading:
     noise_dof: float = math.inf
     column: tuple[int, int] | None = None
     plausible: bool = True
+    explained_by: str | None = None
 
     @property
     def detection_db(self) -> float:
@@ -250,12 +261,26 @@ class SpectrumFit:
 
 
 @dataclass(frozen=True)
+class KnownLineReading:
+    """A known line of the machine inside an analysed band: its fitted amplitude and SNR (None
+    when it is not fitted: on the healthy grid, or sweeping more than a bin with the speed) and
+    the candidate lines it explains (``"planet: H_m + H_p/c - 1"``)."""
+
+    line: KnownLine
+    harmonic: int
+    amplitude: float | None
+    snr_db: float | None
+    explains: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class FamilyAnalysis:
     """Steps 1-3 of one record: every member's family and the fit they were read from."""
 
     families: dict[str, FamilyEvidence]
     fit: SpectrumFit
     orders: MemberOrders
+    known: tuple[KnownLineReading, ...] = ()
 
 
 def is_on_grid(order: float, mesh_order: float, grid_step: float | None, tol: float) -> bool:
@@ -311,7 +336,8 @@ class _Band:
 
 
 def family_evidence(signal: AngleSignal, orders: MemberOrders,
-                    settings: DiagnosisSettings = DEFAULT_SETTINGS) -> FamilyAnalysis:
+                    settings: DiagnosisSettings = DEFAULT_SETTINGS,
+                    known: Sequence[KnownLine] = ()) -> FamilyAnalysis:
     """Steps 1-3 for every member: fitted lines, their SNR, detection and its p-value.
 
     Parameters
@@ -321,6 +347,9 @@ def family_evidence(signal: AngleSignal, orders: MemberOrders,
     orders : MemberOrders
         The gear set's orders (:meth:`MemberOrders.of`).
     settings : DiagnosisSettings
+    known : sequence of KnownLine, optional
+        Lines the rest of the machine makes (:func:`diagnostics.known_lines.known_lines`): fitted,
+        labelled and never evidence.
 
     Returns
     -------
@@ -344,7 +373,10 @@ def family_evidence(signal: AngleSignal, orders: MemberOrders,
                             max_order, max_sideband_order=settings.max_sideband_order)
     mesh_amp = 2.0 * abs(dft[int(round(orders.mesh * revolutions))]) / m
     bands = {ell: _fit_band(dft, revolutions, m, cands, ell, (ell * orders.mesh - span,
-                                                               ell * orders.mesh + span), settings)
+                                                               ell * orders.mesh + span), settings,
+                            _fitted_known(known, (ell * orders.mesh - span,
+                                                  ell * orders.mesh + span),
+                                          orders, tol, settings.merge_bins * res))
              for ell in harmonics}
     present = {ell: mesh_present(dft, revolutions, ell * orders.mesh, span,
                                  orders.n_planets if orders.rotating_carrier else 0, settings)
@@ -353,9 +385,50 @@ def family_evidence(signal: AngleSignal, orders: MemberOrders,
                       present)
     n_tested = sum(b.fit.orders.size for b in bands.values())
     families = {member: _member_family(member, lines, orders, bands, fit, span, n_tested,
-                                       len(cands), settings)
+                                       len(cands), settings, known)
                 for member, lines in cands.items()}
-    return FamilyAnalysis(families, fit, orders)
+    return FamilyAnalysis(families, fit, orders,
+                          _known_readings(known, families, bands, fit, orders, span, res,
+                                          settings))
+
+
+def _fitted_known(known: Sequence[KnownLine], band: tuple[float, float], orders: MemberOrders,
+                  tol: float, width: float) -> list[float]:
+    """The known lines fitted as columns of a band: those in it, off the healthy grid (whose
+    bins the fit leaves out), and narrow enough to be one line (a fixed-frequency line that
+    sweeps more than ``width`` orders with the speed is no single line of the order spectrum)."""
+    return [line.order for line in known
+            if band[0] < line.order < band[1] and line.order_hi - line.order_lo <= width
+            and not is_on_grid(line.order, orders.mesh, orders.grid_step, tol)]
+
+
+def _explained_by(order: float, known: Sequence[KnownLine], tolerance: float) -> str | None:
+    """The label of the nearest known line that explains a line at ``order``, if any."""
+    near = [line for line in known if line.explains(order, tolerance)]
+    return min(near, key=lambda line: abs(line.order - order)).label if near else None
+
+
+def _known_readings(known: Sequence[KnownLine], families: Mapping[str, FamilyEvidence],
+                    bands: dict[int, _Band], fit: SpectrumFit, orders: MemberOrders,
+                    span: float, res: float, settings: DiagnosisSettings,
+                    ) -> tuple[KnownLineReading, ...]:
+    """Each known line inside an analysed band, with its fit and what it explains."""
+    floor = settings.dynamic_range * fit.mesh_amplitude
+    out = []
+    for line in known:
+        ell = min(bands, key=lambda h: abs(line.order - h * orders.mesh))
+        if abs(line.order - ell * orders.mesh) > span and not (
+                line.order_lo - span <= ell * orders.mesh <= line.order_hi + span):
+            continue
+        band = bands[ell]
+        amplitude = snr = None
+        if (KNOWN, round(line.order, 9)) in band.column_of:
+            r = _reading(Candidate(line.order, KNOWN, ell, 0, line.label), band, floor)
+            amplitude, snr = r.amplitude, round(r.snr_db, 2)
+        explains = tuple(f"{f.member}: {r.candidate.label}" for f in families.values()
+                         for r in f.readings if r.explained_by == line.label)
+        out.append(KnownLineReading(line, ell, amplitude, snr, explains))
+    return tuple(out)
 
 
 def _harmonics_present(dft: np.ndarray, revolutions: int, mesh_order: float, span: float,
@@ -390,11 +463,13 @@ def mesh_present(dft: np.ndarray, revolutions: int, mesh_order: float, span: flo
 
 def _fit_band(dft: np.ndarray, revolutions: int, n_samples: int,
               cands: dict[str, list[Candidate]], ell: int, band: tuple[float, float],
-              settings: DiagnosisSettings) -> _Band:
+              settings: DiagnosisSettings, known_orders: Sequence[float] = ()) -> _Band:
     """One harmonic's candidates in columns (those of different members closer than
-    ``merge_bins`` share one: no fit of this record can tell them apart) and their joint fit."""
+    ``merge_bins`` share one: no fit of this record can tell them apart) and their joint fit,
+    with the known lines of the machine in the band (owner :data:`KNOWN`)."""
     res = 1.0 / revolutions
-    pairs = sorted((c.order, c.member) for cs in cands.values() for c in cs if c.harmonic == ell)
+    pairs = sorted([*((c.order, c.member) for cs in cands.values() for c in cs
+                      if c.harmonic == ell), *((o, KNOWN) for o in known_orders)])
     columns: list[float] = []
     column_of: dict[tuple[str, float], int] = {}
     owners: dict[int, set[str]] = {}
@@ -412,7 +487,8 @@ def _fit_band(dft: np.ndarray, revolutions: int, n_samples: int,
 
 def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
                    bands: dict[int, _Band], fit: SpectrumFit, span: float, n_tested: int,
-                   n_members: int, settings: DiagnosisSettings) -> FamilyEvidence:
+                   n_members: int, settings: DiagnosisSettings,
+                   known: Sequence[KnownLine] = ()) -> FamilyEvidence:
     """One member's readings, detection and the chance that noise explains them."""
     judgeable = member not in orders.held and bool(lines)
     floor = settings.dynamic_range * fit.mesh_amplitude
@@ -423,7 +499,8 @@ def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
             continue
         plausible = (abs(c.shift) <= reach or not orders.rotating_carrier) and \
             fit.mesh_present.get(c.harmonic, True)
-        r = _reading(c, bands[c.harmonic], floor, plausible)
+        explained = _explained_by(c.order, known, settings.merge_bins / fit.revolutions)
+        r = _reading(c, bands[c.harmonic], floor, plausible and explained is None, explained)
         # Two candidates in one fitted column are one line of this record: read it once.
         old = by_column.get(r.column)
         if old is None or (c.n, abs(c.shift)) < (old.candidate.n, abs(old.candidate.shift)):
@@ -452,7 +529,8 @@ def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
         summed=summed if rule == "summed power" else None)
 
 
-def _reading(c: Candidate, band: _Band, floor: float, plausible: bool = True) -> LineReading:
+def _reading(c: Candidate, band: _Band, floor: float, plausible: bool = True,
+             explained_by: str | None = None) -> LineReading:
     """A candidate's fitted amplitude and its SNR against the larger of its local noise and the
     resolution floor, which inflates with the line's collinearity, as noise would."""
     j = band.column_of[(c.member, round(c.order, 9))]
@@ -471,9 +549,9 @@ def _reading(c: Candidate, band: _Band, floor: float, plausible: bool = True) ->
         snr = 20.0 * math.log10(max(amp, 1e-300) / sigma)
     else:
         snr = -math.inf         # a band with too few bins to fit
-    return LineReading(c, amp, snr, shared=len(band.owners[j]) > 1,
+    return LineReading(c, amp, snr, shared=len(band.owners[j] - {KNOWN}) > 1,
                        coefficient=complex(fit.coefficients[j]), noise_dof=dof,
-                       column=(c.harmonic, j), plausible=plausible)
+                       column=(c.harmonic, j), plausible=plausible, explained_by=explained_by)
 
 
 def detection(readings: list[LineReading] | tuple[LineReading, ...],

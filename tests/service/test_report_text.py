@@ -8,6 +8,7 @@ from diagnostics.report import (
     Attribution,
     DiagnosisReport,
     Evidence,
+    KnownLineSummary,
     OrdersUsed,
     RecordSummary,
     UnjudgedMember,
@@ -72,3 +73,14 @@ def test_a_summed_power_evidence_is_shown_as_such() -> None:
     att = Attribution(source="planet", confidence=1.0, modulation="am", evidence=(ev,))
     text = format_report(report().model_copy(update={"attributions": (att,), "healthy": False}))
     assert "summed power of the 4 strongest first-order H_p/c lines: 15 dB (noise p 1e-06)" in text
+
+
+def test_a_known_line_that_explains_a_candidate_is_listed_with_what_it_took() -> None:
+    """A declared line of the machine that falls on a sideband candidate is no evidence: the table
+    names it, its source, its SNR and the candidate it took out, so a reader sees why a strong
+    line did not count."""
+    known = KnownLineSummary(order=143.667, label="carrier bearing cage", source="bearing",
+                             amplitude=0.01, snr_db=31.2, explains=("planet: H_m + H_p/c - 1",))
+    text = format_report(report().model_copy(update={"known_lines": (known,)}))
+    assert ("known line: 143.667 carrier bearing cage (bearing, 31 dB); explains planet: "
+            "H_m + H_p/c - 1") in text.splitlines()
