@@ -39,7 +39,7 @@ import math
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -55,7 +55,14 @@ from diagnostics.attribution.families import (
 from diagnostics.attribution.planet_separation import PlanetView, envelope_analysis
 from diagnostics.attribution.verdicts import AttributionResult, attribute_families
 from diagnostics.errors import InputError, InsufficientDataError
-from diagnostics.kinematics import GearSet, Member, OperatingPoint, member_speeds
+from diagnostics.kinematics import (
+    GearSet,
+    Member,
+    OperatingPoint,
+    TachometerShaft,
+    member_speeds,
+    shaft_member,
+)
 from diagnostics.orders.indicators import condition_indicators
 from diagnostics.orders.mesh_lines import (
     MeshLineCheck,
@@ -103,21 +110,6 @@ class GearContext:
         return member == self.gearset.reference_shaft and self.pulses_per_revolution == 1
 
 
-#: Where a ``[sensor] tachometer_shaft`` may say the tachometer sits.
-TachometerShaft = Literal["sun", "ring", "planet", "carrier", "input", "output"]
-
-
-def shaft_member(gearset: GearSet, shaft: str) -> str:
-    """The member a shaft name designates: ``"input"`` is the driven-in member
-    (:attr:`~diagnostics.kinematics.GearSet.input_member`), ``"output"`` the other turning one
-    (the carrier, or the ring when the carrier is held); a member names itself."""
-    if shaft == "input":
-        return gearset.input_member
-    if shaft == "output":
-        return "carrier" if gearset.fixed != "carrier" else "ring"
-    return shaft
-
-
 class SensorFacts(BaseModel):
     """What a ``[sensor]`` table tells the diagnosis that a record does not carry.
 
@@ -128,8 +120,9 @@ class SensorFacts(BaseModel):
 
     model_config = ConfigDict(extra="ignore", frozen=True)
 
-    #: Carrier angle from the tachometer pulse to planet 1 entering the transducer's view, degrees.
-    planet1_offset_deg: Annotated[float, Field(strict=True, allow_inf_nan=False)] = 0.0
+    #: Carrier angle from the tachometer pulse to planet 1 entering the transducer's view,
+    #: degrees; ``None``: not given here (the record's ground truth, else 0).
+    planet1_offset_deg: Annotated[float, Field(strict=True, allow_inf_nan=False)] | None = None
     #: The shaft the tachometer sits on: a member of the set, or ``"input"`` (the driven-in
     #: member) or ``"output"`` (the other turning member); default the reference shaft.
     tachometer_shaft: TachometerShaft | None = None
@@ -150,6 +143,9 @@ class TachometerFacts(BaseModel):
     member: Member | None = None
     #: Pulses per revolution of that member.
     pulses_per_revolution: Annotated[int, Field(strict=True, ge=1)] = 1
+    #: Carrier angle from the once-per-turn pulse to planet 1 entering the transducer's view
+    #: (degrees), as the simulator placed it; ``None`` in older records (0 was simulated).
+    planet1_offset_deg: Annotated[float, Field(strict=True, allow_inf_nan=False)] | None = None
 
 
 def gear_context(recording: Recording, tables: dict[str, Any] | None = None,
@@ -161,7 +157,10 @@ def gear_context(recording: Recording, tables: dict[str, Any] | None = None,
     recording : Recording
     tables : dict, optional
         A TOML document with ``[gearset]``, ``[operating]`` and optionally ``[sensor]``
-        (``planet1_offset_deg``) tables; a scenario works.
+        (``planet1_offset_deg``, ``tachometer_shaft``, ``tachometer_pulses_per_revolution``)
+        tables; a scenario works. A ``[sensor]`` key not given is read from the record's
+        ``ground_truth.tachometer`` (a simulated record's ``member``,
+        ``pulses_per_revolution``, ``planet1_offset_deg``), else its default.
     where : str, optional
         Where the tables come from (a file name), for the messages.
 
@@ -199,7 +198,9 @@ def gear_context(recording: Recording, tables: dict[str, Any] | None = None,
     ppr = tacho.pulses_per_revolution
     if sensor.tachometer_pulses_per_revolution is not None:
         ppr = sensor.tachometer_pulses_per_revolution
-    return GearContext(gs, op, sensor.planet1_offset_deg, member, ppr)
+    offset = next((v for v in (sensor.planet1_offset_deg, tacho.planet1_offset_deg)
+                   if v is not None), 0.0)
+    return GearContext(gs, op, offset, member, ppr)
 
 
 @dataclass(frozen=True)

@@ -462,3 +462,30 @@ def member_speeds(gearset: GearSet, operating: OperatingPoint) -> MemberSpeeds:
         sun_hz=r["sun"] * f_in, ring_hz=r["ring"] * f_in, carrier_hz=r["carrier"] * f_in,
         planet_hz=r["planet"] * f_in, input_hz=f_in, mesh_frequency_hz=per_input * f_in,
     )
+
+
+#: Where a tachometer may sit (``[sensor] tachometer_shaft``): a member of the set, or
+#: ``"input"`` (the driven-in member) or ``"output"`` (the other turning member).
+TachometerShaft = Literal["sun", "ring", "planet", "carrier", "input", "output"]
+
+
+def shaft_member(gearset: GearSet, shaft: str) -> Member:
+    """The member a shaft name designates: ``"input"`` is the driven-in member
+    (:attr:`GearSet.input_member`), ``"output"`` the other turning one (the carrier, or the ring
+    when the carrier is held); a member names itself."""
+    if shaft == "input":
+        return gearset.input_member
+    if shaft == "output":
+        return "carrier" if gearset.fixed != "carrier" else "ring"
+    return shaft  # type: ignore[return-value]
+
+
+def turning_shafts(gearset: GearSet) -> list[str]:
+    """The shaft names a tachometer of this set can sit on (its members that turn), in words:
+    ``["\"input\" (the sun)", "\"output\" (the carrier)", "\"planet\""]`` for a ring-fixed set."""
+    ratios = gearset.speed_ratios()
+    names = {"input": gearset.input_member, "output": shaft_member(gearset, "output")}
+    words = [f'"{name}" (the {member})' for name, member in names.items()]
+    words += [f'"{m}"' for m in ("sun", "ring", "carrier", "planet")
+              if m not in names.values() and ratios[m] != 0.0]
+    return words

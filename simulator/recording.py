@@ -22,14 +22,15 @@ from simulator.integrator import AA_PASSBAND
 from simulator.parameters import resolve_physics
 from simulator.scenario import MAX_DURATION_S, Scenario
 from simulator.sensor import (
-    TACHO_DUTY,
     add_noise,
     apply_speed_drift,
     drifted_time,
     planet_windows,
+    pulse_duty,
     tachometer_edge_s,
     tachometer_shaft,
     tachometer_signal,
+    tachometer_time,
     transducer_acceleration,
 )
 
@@ -117,27 +118,45 @@ def _check_band(scenario: Scenario) -> None:
 
 
 def _check_tachometer(scenario: Scenario) -> None:
-    """The once-per-revolution pulse must be long enough for the record to show it.
+    """Every tachometer pulse must be long enough for the record to show it.
 
-    The pulse is high for ``TACHO_DUTY`` of a revolution and each edge takes
-    :func:`~simulator.sensor.tachometer_edge_s` (at least 2.5 samples): the shaft may turn at most
-    ``TACHO_DUTY / (TACHO_PULSE_EDGES t_edge)``, else the record holds no pulse at all.
+    A pulse is high for :func:`~simulator.sensor.pulse_duty` of its period (5 % of a revolution
+    for a once-per-turn tape, half the pitch of an encoder) and each edge takes
+    :func:`~simulator.sensor.tachometer_edge_s` (at least 2.5 samples): the pulses may come at
+    most ``min(duty, 1 - duty) / (TACHO_PULSE_EDGES t_edge)`` per second, else the record holds
+    no pulse at all. The pulse rate is ``pulses_per_revolution`` times the shaft's speed, at the
+    top of the speed drift.
     """
     gs, sensor = scenario.gearset, scenario.sensor
-    member, shaft_hz = tachometer_shaft(gs, member_speeds(gs, scenario.operating))
+    ppr = sensor.tachometer_pulses_per_revolution
+    member, shaft_hz = tachometer_shaft(gs, member_speeds(gs, scenario.operating),
+                                        sensor.tachometer_shaft)
     shaft_hz *= 1.0 + 0.5 * abs(sensor.speed_drift)
+    duty = pulse_duty(ppr)
     edge_s = tachometer_edge_s(sensor.sample_rate_hz)
-    limit_hz = TACHO_DUTY / (TACHO_PULSE_EDGES * edge_s)
-    if shaft_hz <= limit_hz:
+    limit_rate_hz = min(duty, 1.0 - duty) / (TACHO_PULSE_EDGES * edge_s)
+    rate_hz = ppr * shaft_hz
+    if rate_hz <= limit_rate_hz:
         return
     speed_key, speed = _speed_key(scenario)
+    fs = sensor.sample_rate_hz
+    lower_speed = f"{speed_key} <= {speed * limit_rate_hz / rate_hz:.4g}"
+    if ppr == 1:
+        raise InputError(
+            f"{speed:g} turns the {member} at {shaft_hz:.4g} Hz, too fast for its tachometer "
+            f"pulse at {fs:g} Hz: high for {100 * duty:g} % of a revolution, the pulse must "
+            f"last {TACHO_PULSE_EDGES:g} edges of {1e6 * edge_s:.3g} us, so the {member} may "
+            f"turn at most {limit_rate_hz:.4g} Hz; give {lower_speed}, a higher "
+            "sensor.sample_rate_hz, or sensor.tachometer = false", f"operating.{speed_key}")
+    fewer = math.floor(limit_rate_hz / shaft_hz)
+    fewer_words = (f"sensor.tachometer_pulses_per_revolution <= {fewer}, " if fewer >= 2 else "")
     raise InputError(
-        f"{speed:g} turns the {member} at {shaft_hz:.4g} Hz, too fast for its tachometer pulse "
-        f"at {sensor.sample_rate_hz:g} Hz: high for {100 * TACHO_DUTY:g} % of a revolution, the "
-        f"pulse must last {TACHO_PULSE_EDGES:g} edges of {1e6 * edge_s:.3g} us, so the {member} "
-        f"may turn at most {limit_hz:.4g} Hz; give {speed_key} <= {speed * limit_hz / shaft_hz:.4g}, "
-        "a higher sensor.sample_rate_hz, or sensor.tachometer = false",
-        f"operating.{speed_key}")
+        f"{ppr} pulses per revolution of the {member} at {shaft_hz:.4g} Hz come at "
+        f"{rate_hz:.4g} Hz, too fast for the tachometer channel at {fs:g} Hz: high for "
+        f"{100 * duty:g} % of each pulse period, a pulse must last {TACHO_PULSE_EDGES:g} edges "
+        f"of {1e6 * edge_s:.3g} us, so the pulses may come at most {limit_rate_hz:.4g} Hz; give "
+        f"{fewer_words}{lower_speed}, a higher sensor.sample_rate_hz, or "
+        "sensor.tachometer = false", "sensor.tachometer_pulses_per_revolution")
 
 
 def _speed_key(scenario: Scenario) -> tuple[str, float]:
@@ -149,16 +168,26 @@ def _speed_key(scenario: Scenario) -> tuple[str, float]:
 
 
 def ground_truth(scenario: Scenario) -> dict[str, Any]:
-    """The labels of a simulated record: its faults, and which shaft the tachometer is on."""
+    """The labels of a simulated record: its faults, and where its tachometer is.
+
+    ``tachometer`` (None without one): ``member`` the member it sits on (``"input"`` and
+    ``"output"`` resolved), ``pulses_per_revolution``, ``shaft_hz`` that member's mean speed
+    (Hz), ``planet1_offset_deg`` the carrier angle from a carrier pulse to planet 1 entering the
+    transducer's view (``[sensor] planet1_offset_deg``); what
+    :func:`diagnostics.diagnosis.gear_context` reads from a record.
+    """
+    sensor = scenario.sensor
     speeds = member_speeds(scenario.gearset, scenario.operating)
-    member, hz = tachometer_shaft(scenario.gearset, speeds)
+    member, hz = tachometer_shaft(scenario.gearset, speeds, sensor.tachometer_shaft)
     return {
         "faults": [f.model_dump(mode="json") for f in scenario.faults],
         "healthy": not any(f.runout_um > 0 or f.am or f.fm for f in scenario.faults),
         "mesh_frequency_hz": speeds.mesh_frequency_hz,
         "carrier_hz": speeds.carrier_hz,
-        "tachometer": {"member": member, "pulses_per_revolution": 1, "shaft_hz": hz}
-        if scenario.sensor.tachometer else None,
+        "tachometer": {"member": member,
+                       "pulses_per_revolution": sensor.tachometer_pulses_per_revolution,
+                       "shaft_hz": hz, "planet1_offset_deg": sensor.planet1_offset_deg}
+        if sensor.tachometer else None,
     }
 
 
@@ -181,7 +210,8 @@ def simulate_recording(scenario: Scenario, *, duration_s: float | None = None,
     -------
     Recording
         ``format="memory"``, the scenario and ground truth attached, ``t = 0`` when planet 1
-        enters its window.
+        enters its window; the carrier's tachometer pulse ``planet1_offset_deg`` of carrier
+        angle before it (:func:`~simulator.sensor.tachometer_time`).
 
     Raises
     ------
@@ -205,8 +235,10 @@ def simulate_recording(scenario: Scenario, *, duration_s: float | None = None,
     acceleration = add_noise(rows[0], sensor.noise_rms_m_s2, sensor.seed)
     tacho = None
     if sensor.tachometer:
-        _, shaft_hz = tachometer_shaft(scenario.gearset, speeds)
-        tacho = tachometer_signal(drifted_time(t, sensor.speed_drift), shaft_hz,
+        member, shaft_hz = tachometer_shaft(scenario.gearset, speeds, sensor.tachometer_shaft)
+        at = tachometer_time(drifted_time(t, sensor.speed_drift), member, shaft_hz,
+                             sensor.planet1_offset_deg)
+        tacho = tachometer_signal(at, shaft_hz, sensor.tachometer_pulses_per_revolution,
                                   edge_s=tachometer_edge_s(sensor.sample_rate_hz))
     forces = {}
     if mesh_forces:

@@ -21,7 +21,13 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from diagnostics.errors import InputError
-from diagnostics.kinematics import GearSet, OperatingPoint
+from diagnostics.kinematics import (
+    GearSet,
+    OperatingPoint,
+    TachometerShaft,
+    shaft_member,
+    turning_shafts,
+)
 from diagnostics.validation import validated
 
 Convention = Literal["physical", "paper"]
@@ -209,6 +215,22 @@ class SensorOptions(BaseModel):
 
     ``speed_drift`` (extension) is the relative change of speed over the record (0.02: the speed
     rises linearly by 2 % of its mean from start to end, the mean being the operating point).
+
+    The tachometer channel (extensions, the same keys the diagnosis reads, docs/cli.md):
+
+    ``tachometer_shaft``
+        The shaft the probe sits on: ``"input"`` (the driven-in member), ``"output"`` (the
+        carrier, or the ring when the carrier is held) or a turning member; ``None`` (default)
+        the reference shaft, the carrier or the input when the carrier is held
+        (:func:`simulator.sensor.tachometer_shaft`). A held member is refused.
+    ``tachometer_pulses_per_revolution``
+        Pulses per revolution of that shaft (1: a reflective tape; 60: an encoder).
+    ``planet1_offset_deg``
+        Carrier angle (degrees) from the carrier tachometer's pulse to planet 1 entering the
+        transducer's view: the pulse comes at carrier angle ``-planet1_offset_deg`` (planet 1
+        enters at 0, ``t = 0``). 0 (default) puts the pulse where planet 1 enters. It places the
+        pulse of a tachometer on the carrier only; another shaft's pulses come at whole
+        fractions of that shaft's own turn from ``t = 0``, and say nothing of the planets.
     """
 
     model_config = _FROZEN
@@ -220,6 +242,9 @@ class SensorOptions(BaseModel):
     carrier_rotation: bool = True
     noise_rms_m_s2: float = Field(default=0.0, ge=0.0)
     tachometer: bool = True
+    tachometer_shaft: TachometerShaft | None = None
+    tachometer_pulses_per_revolution: int = Field(default=1, ge=1)
+    planet1_offset_deg: float = 0.0
     seed: int = Field(default=0, ge=0)
     speed_drift: float = Field(default=0.0, ge=-0.2, le=0.2)
 
@@ -252,7 +277,22 @@ class Scenario(BaseModel):
                     if isinstance(phase, tuple) and len(phase) != n:
                         raise InputError(f"{len(phase)} phases for {n} planets: give one number "
                                          f"or {n} values", f"faults[{k}].{table}.{name}_phase_deg")
+        self._tachometer_turns()
         return self
+
+    def _tachometer_turns(self) -> None:
+        """A tachometer on a member that does not turn gives no pulses: refused by its key."""
+        shaft = self.sensor.tachometer_shaft
+        if shaft is None:
+            return
+        member = shaft_member(self.gearset, shaft)
+        if self.gearset.speed_ratios()[member] != 0.0:
+            return
+        held = (f"which is held in this set (gearset.fixed = {self.gearset.fixed!r})"
+                if member == self.gearset.fixed else "which does not turn in this set")
+        raise InputError(f"tachometer_shaft = {shaft!r} is the {member}, {held} and gives no "
+                         f"pulses: put the tachometer on a shaft that turns, "
+                         f"{', '.join(turning_shafts(self.gearset))}", "sensor.tachometer_shaft")
 
     def to_json_dict(self) -> dict[str, Any]:
         """The scenario as plain JSON-able data (what MCAP metadata and side files store)."""

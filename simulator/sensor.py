@@ -17,12 +17,15 @@ from __future__ import annotations
 import numpy as np
 
 from diagnostics.errors import InputError
-from diagnostics.kinematics import GearSet, MemberSpeeds
+from diagnostics.kinematics import GearSet, MemberSpeeds, shaft_member
 from diagnostics.planet_pass import planet_pass_windows
 
 TACHO_HIGH_V = 5.0
 #: Fraction of a revolution the reflective tape keeps the probe high.
 TACHO_DUTY = 0.05
+#: Fraction of each pulse period an encoder (more than one pulse per revolution) is high: the
+#: square wave of an incremental encoder's track.
+ENCODER_DUTY = 0.5
 #: Rise time of the probe itself.
 TACHO_EDGE_S = 20e-6
 #: The acquisition's anti-alias filter spreads every edge over this many samples.
@@ -95,25 +98,74 @@ def add_noise(signal: np.ndarray, rms: float, seed: int) -> np.ndarray:
     return signal + rng.normal(0.0, rms, size=signal.shape)
 
 
-def tachometer_signal(time_s: np.ndarray, shaft_hz: float,
-                      duty: float = TACHO_DUTY, high_v: float = TACHO_HIGH_V,
-                      edge_s: float = TACHO_EDGE_S) -> np.ndarray:
-    """Once-per-revolution pulse train of an optical probe on a shaft (V).
+def pulse_duty(pulses_per_revolution: int) -> float:
+    """Fraction of a pulse period the probe is high: :data:`TACHO_DUTY` for a once-per-turn tape,
+    :data:`ENCODER_DUTY` for an encoder."""
+    return TACHO_DUTY if pulses_per_revolution == 1 else ENCODER_DUTY
 
-    The rising edge is at every whole revolution (``t = k / f``), the pulse stays high for
-    ``duty`` of a revolution, and both edges have a smooth rise of about ``edge_s`` (a logistic
-    step), as a real probe and its conditioning give.
+
+def tachometer_signal(time_s: np.ndarray, shaft_hz: float, pulses_per_revolution: int = 1,
+                      duty: float | None = None, high_v: float = TACHO_HIGH_V,
+                      edge_s: float = TACHO_EDGE_S) -> np.ndarray:
+    """Pulse train of an optical probe or encoder on a shaft (V).
+
+    Parameters
+    ----------
+    time_s : ndarray
+        Where the shaft's angle, at the constant speed ``shaft_hz``, is ``shaft_hz * time_s``
+        revolutions (the shaft angle 0 at ``time_s = 0``).
+    shaft_hz : float
+        The shaft's speed (Hz); 0 gives a flat channel.
+    pulses_per_revolution : int
+        Pulses per turn: the rising edges are at shaft angles ``k / pulses_per_revolution``.
+    duty : float, optional
+        Fraction of a pulse period the pulse stays high (default :func:`pulse_duty`).
+    high_v : float
+        The high level (V).
+    edge_s : float
+        Rise time of both edges (a logistic step), as a real probe and its conditioning give.
     """
     t = np.asarray(time_s, dtype=float)
     if shaft_hz == 0.0:
         return np.zeros_like(t)
-    period = 1.0 / abs(shaft_hz)
+    duty = pulse_duty(pulses_per_revolution) if duty is None else duty
+    period = 1.0 / (abs(shaft_hz) * pulses_per_revolution)
     half_width = 0.5 * duty * period
     # Time from the middle of the nearest pulse, in (-period/2, period/2]: both edges of that
     # pulse lie inside the interval, so the two logistic steps never wrap.
     u = np.mod(t - half_width + 0.5 * period, period) - 0.5 * period
     width = edge_s / 4.0
     return high_v * (_logistic((u + half_width) / width) - _logistic((u - half_width) / width))
+
+
+def tachometer_time(time_s: np.ndarray, member: str, shaft_hz: float,
+                    planet1_offset_deg: float = 0.0) -> np.ndarray:
+    """The argument of :func:`tachometer_signal` that places a carrier pulse before planet 1.
+
+    Planet 1 enters the transducer's view at carrier angle 0 (``t = 0``,
+    :func:`planet_windows`); ``[sensor] planet1_offset_deg`` is the carrier angle from the
+    once-per-turn pulse to that instant, so the pulse comes at carrier angle
+    ``-planet1_offset_deg`` and the diagnosis, whose angle is 0 at the pulse, finds planet 1
+    at ``theta - planet1_offset_deg / 360`` revolutions
+    (:class:`diagnostics.attribution.planet_separation.PlanetView`). Shifting the time by the
+    carrier's turn of ``planet1_offset_deg`` does it. Pulses of another shaft are not shifted.
+
+    Parameters
+    ----------
+    time_s : ndarray
+        The (speed-drifted, :func:`drifted_time`) time at which the carrier angle is
+        ``|f_c| t`` revolutions.
+    member : str
+        The member the tachometer sits on.
+    shaft_hz : float
+        Its speed (Hz).
+    planet1_offset_deg : float
+        Degrees of carrier angle.
+    """
+    t = np.asarray(time_s, dtype=float)
+    if member != "carrier" or planet1_offset_deg == 0.0 or shaft_hz == 0.0:
+        return t
+    return t + (planet1_offset_deg / 360.0) / abs(shaft_hz)
 
 
 def drifted_time(time_s: np.ndarray, drift: float) -> np.ndarray:
@@ -157,8 +209,21 @@ def tachometer_edge_s(sample_rate_hz: float) -> float:
     return max(TACHO_EDGE_S, TACHO_EDGE_SAMPLES / sample_rate_hz)
 
 
-def tachometer_shaft(gearset: GearSet, speeds: MemberSpeeds) -> tuple[str, float]:
-    """The shaft the tachometer sits on and its speed: the carrier, or the input if it is held."""
-    if gearset.fixed == "carrier":
-        return gearset.input_member, abs(speeds.input_hz)
-    return "carrier", abs(speeds.carrier_hz)
+def tachometer_shaft(gearset: GearSet, speeds: MemberSpeeds,
+                     shaft: str | None = None) -> tuple[str, float]:
+    """The member the tachometer sits on and its speed (Hz, unsigned).
+
+    Parameters
+    ----------
+    gearset : GearSet
+    speeds : MemberSpeeds
+    shaft : str, optional
+        ``[sensor] tachometer_shaft``: ``"input"``, ``"output"`` or a member
+        (:func:`diagnostics.kinematics.shaft_member`); default the reference shaft, the carrier,
+        or the input if the carrier is held.
+    """
+    if shaft is None:
+        member = gearset.reference_shaft
+    else:
+        member = shaft_member(gearset, shaft)
+    return member, abs(getattr(speeds, f"{member}_hz"))
