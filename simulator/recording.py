@@ -140,13 +140,13 @@ def _check_tachometer(scenario: Scenario) -> None:
         return
     speed_key, speed = _speed_key(scenario)
     fs = sensor.sample_rate_hz
-    lower_speed = f"{speed_key} <= {speed * limit_rate_hz / rate_hz:.4g}"
+    lower = speed * limit_rate_hz / rate_hz
     if ppr == 1:
         raise InputError(
             f"{speed:g} turns the {member} at {shaft_hz:.4g} Hz, too fast for its tachometer "
             f"pulse at {fs:g} Hz: high for {100 * duty:g} % of a revolution, the pulse must "
             f"last {TACHO_PULSE_EDGES:g} edges of {1e6 * edge_s:.3g} us, so the {member} may "
-            f"turn at most {limit_rate_hz:.4g} Hz; give {lower_speed}, a higher "
+            f"turn at most {limit_rate_hz:.4g} Hz; give {speed_key} <= {lower:.4g}, a higher "
             "sensor.sample_rate_hz, or sensor.tachometer = false", f"operating.{speed_key}")
     fewer = math.floor(limit_rate_hz / shaft_hz)
     fewer_words = (f"sensor.tachometer_pulses_per_revolution <= {fewer}, " if fewer >= 2 else "")
@@ -155,7 +155,7 @@ def _check_tachometer(scenario: Scenario) -> None:
         f"{rate_hz:.4g} Hz, too fast for the tachometer channel at {fs:g} Hz: high for "
         f"{100 * duty:g} % of each pulse period, a pulse must last {TACHO_PULSE_EDGES:g} edges "
         f"of {1e6 * edge_s:.3g} us, so the pulses may come at most {limit_rate_hz:.4g} Hz; give "
-        f"{fewer_words}{lower_speed}, a higher sensor.sample_rate_hz, or "
+        f"{fewer_words}operating.{speed_key} <= {lower:.4g}, a higher sensor.sample_rate_hz, or "
         "sensor.tachometer = false", "sensor.tachometer_pulses_per_revolution")
 
 

@@ -48,9 +48,18 @@ def test_contract_example_loads() -> None:
     (lambda d: d["sensor"].update(noise_rms_m_s2=float("nan")), "sensor.noise_rms_m_s2", "finite"),
     (lambda d: d["operating"].update(mesh_frequency_hz=float("inf")), "operating.mesh_frequency_hz",
      "finite"),
+    (lambda d: d["sensor"].update(tachometer_shaft="hub"), "sensor.tachometer_shaft",
+     "'input' or 'output'"),
+    (lambda d: d["sensor"].update(tachometer_pulses_per_revolution=0),
+     "sensor.tachometer_pulses_per_revolution", "greater than or equal to 1"),
+    (lambda d: d["sensor"].update(tachometer_pulses_per_revolution="60"),
+     "sensor.tachometer_pulses_per_revolution", "valid integer (given '60')"),
+    (lambda d: d["sensor"].update(planet1_offset_deg="30"), "sensor.planet1_offset_deg",
+     "valid number"),
 ], ids=["negative-teeth", "angles-vs-teeth", "unknown-member", "missing-key", "zero-rate",
         "unknown-convention", "unknown-fm-form", "no-such-planet", "misspelt-key",
-        "missing-table", "negative-seed", "string-teeth", "string-bool", "nan", "inf"])
+        "missing-table", "negative-seed", "string-teeth", "string-bool", "nan", "inf",
+        "unknown-shaft", "zero-pulses", "string-pulses", "string-offset"])
 def test_bad_scenario_names_key_and_remedy(mutate, key: str, hint: str) -> None:
     """A user must see which key is wrong and what would be accepted."""
     with pytest.raises(InputError) as err:
@@ -163,6 +172,53 @@ def test_tachometer_pulse_too_short_to_record_is_refused() -> None:
         check_record(s)
     no_tacho = scenario_with(s.to_json_dict(), sensor={"tachometer": False})
     assert check_record(no_tacho) == round(no_tacho.sensor.duration_s * 20000.0)
+
+
+def test_the_contracts_planet1_offset_deg_is_a_scenario_key() -> None:
+    """The contract names ``[sensor] planet1_offset_deg`` in scenario files (0 as simulated):
+    a scenario may give it, and a record is made of it."""
+    s = scenario_with(sensor={"planet1_offset_deg": 137.0})
+    assert s.sensor.planet1_offset_deg == 137.0
+    assert check_record(s) == round(s.sensor.duration_s * s.sensor.sample_rate_hz)
+
+
+@pytest.mark.parametrize(("fixed", "shaft", "turning"), [
+    ("ring", "ring", '"input" (the sun), "output" (the carrier), "planet"'),
+    ("sun", "sun", '"input" (the ring), "output" (the carrier), "planet"'),
+    ("carrier", "carrier", '"input" (the sun), "output" (the ring), "planet"'),
+])
+def test_tachometer_on_the_held_member_is_refused_naming_the_shafts_that_turn(
+        fixed: str, shaft: str, turning: str) -> None:
+    """The held member does not turn and gives no pulses: a tachometer there is refused by its
+    key, with the shafts it could be on."""
+    with pytest.raises(InputError) as err:
+        scenario_with(gearset={"fixed": fixed}, sensor={"tachometer_shaft": shaft})
+    assert err.value.where == "sensor.tachometer_shaft"
+    assert f"gearset.fixed = {fixed!r}" in err.value.reason and turning in err.value.reason
+
+
+def test_encoder_pulses_too_fast_for_the_sample_rate_are_refused_with_their_rate() -> None:
+    """1000 pulses per carrier turn at 2.857 Hz come at 2857 Hz; an encoder is high half of its
+    pitch and each half must last two 125 us edges at 20 kHz: at most 0.5/(2 x 125 us) =
+    2000 Hz, so 700 pulses per turn would do."""
+    s = scenario_with(sensor={"tachometer_pulses_per_revolution": 1000})
+    with pytest.raises(InputError) as err:
+        check_record(s)
+    assert err.value.where == "sensor.tachometer_pulses_per_revolution"
+    assert "come at 2857 Hz" in err.value.reason and "at most 2000 Hz" in err.value.reason
+    assert "tachometer_pulses_per_revolution <= 700" in err.value.reason
+    assert check_record(scenario_with(sensor={"tachometer_pulses_per_revolution": 700})) > 0
+
+
+def test_input_shaft_pulses_are_checked_at_the_input_speed() -> None:
+    """On the sun of a ring-fixed 80/30/140 set at 400 Hz mesh (7.857 Hz), a 300-pulse encoder
+    comes at 2357 Hz, over the 2000 Hz limit at 20 kHz, while on the carrier (2.857 Hz, 857 Hz)
+    it is fine: the rate is that of the shaft the tachometer is on."""
+    on_carrier = scenario_with(sensor={"tachometer_pulses_per_revolution": 300})
+    assert check_record(on_carrier) > 0
+    with pytest.raises(InputError, match="come at 2357 Hz"):
+        check_record(scenario_with(sensor={"tachometer_pulses_per_revolution": 300,
+                                           "tachometer_shaft": "input"}))
 
 
 def test_record_too_large_to_hold_is_refused() -> None:

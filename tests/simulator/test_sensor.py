@@ -7,10 +7,18 @@ import math
 import numpy as np
 import pytest
 
-from diagnostics.kinematics import GearSet
-from simulator.recording import simulate_recording
-from simulator.sensor import planet_windows, tachometer_signal, transducer_acceleration
-from tests.simulator.conftest import scenario_with
+from diagnostics.attribution.planet_separation import PlanetView
+from diagnostics.kinematics import GearSet, member_speeds
+from diagnostics.orders.tachometer import detect_pulses, shaft_angle_from_tachometer
+from simulator.recording import ground_truth, simulate_recording
+from simulator.scenario import scenario_from_dict
+from simulator.sensor import (
+    planet_windows,
+    tachometer_shaft,
+    tachometer_signal,
+    transducer_acceleration,
+)
+from tests.simulator.conftest import paper_fig04_dict, scenario_with
 
 SEQUENTIAL = {"sun_teeth": 79, "planet_teeth": 31, "ring_teeth": 141, "n_planets": 4,
               "pressure_angle_deg": 22.5}
@@ -151,3 +159,73 @@ def test_tachometer_has_two_levels_only() -> None:
     v = tachometer_signal(t, 3.0)
     assert v.min() >= -1e-9 and v.max() <= 5.0 + 1e-9
     assert np.mean((v > 0.1) & (v < 4.9)) < 0.002
+
+
+def test_encoder_rises_at_every_pulse_pitch_and_is_high_half_of_it() -> None:
+    """A 60-pulse encoder on a 3 Hz shaft: a rising edge every 1/180 s (shaft angle k/60) and a
+    square wave, high half of each pitch."""
+    fs = 50_000.0
+    t = np.arange(int(fs * 1.0)) / fs
+    v = tachometer_signal(t, 3.0, pulses_per_revolution=60)
+    rising = np.flatnonzero((v[:-1] < 2.5) & (v[1:] >= 2.5))
+    np.testing.assert_allclose(t[rising], np.arange(1, rising.size + 1) / 180.0, atol=2 / fs)
+    assert rising.size == 179
+    assert np.mean(v > 2.5) == pytest.approx(0.5, abs=0.01)
+
+
+def _physical(**sensor: object):
+    return scenario_with(model={"convention": "physical", "fm_form": "phase"}, faults=[],
+                         sensor={"duration_s": 1.5, **sensor})
+
+
+def test_carrier_pulse_comes_planet1_offset_before_planet_1_enters_the_view() -> None:
+    """planet1_offset_deg = 137: the pulse comes at carrier angle -137 deg, planet 1 entering
+    the view at 0 (t = 0). The diagnosis's angle is 0 at the pulse and its windows are at
+    ``theta - offset`` (PlanetView): on the record's own tachometer they are the simulator's."""
+    scenario = _physical(planet1_offset_deg=137.0)
+    rec = simulate_recording(scenario)
+    carrier_hz = 400.0 / 140.0
+    pulses = detect_pulses(rec.tachometer_v, rec.sample_rate_hz)
+    angle_deg = np.mod(360.0 * carrier_hz * pulses, 360.0)
+    np.testing.assert_allclose(angle_deg, 360.0 - 137.0, atol=0.01)
+    t = rec.time_s
+    theta = shaft_angle_from_tachometer(rec.tachometer_v, rec.sample_rate_hz).angle_rev(t)
+    inside = (t > pulses[0]) & (t < pulses[-1])
+    seen = PlanetView(scenario.gearset.planet_angles_rad, 137.0 / 360.0).windows(theta[inside])
+    simulated = planet_windows(scenario.gearset, t[inside], carrier_hz)
+    np.testing.assert_allclose(seen, simulated, atol=2e-3)
+
+
+def test_input_shaft_tachometer_turns_with_the_sun() -> None:
+    """tachometer_shaft = "input" on a ring-fixed set is the sun's shaft: its pulses come at
+    1 + Z_r/Z_s = 2.75 times the carrier's 2.857 Hz, 7.857 Hz; the ground truth says "sun"."""
+    rec = simulate_recording(_physical(tachometer_shaft="input"))
+    pulses = detect_pulses(rec.tachometer_v, rec.sample_rate_hz)
+    np.testing.assert_allclose(np.diff(pulses), 140.0 / (400.0 * 2.75), rtol=1e-4)
+    truth = rec.ground_truth["tachometer"]
+    assert truth["member"] == "sun" and truth["shaft_hz"] == pytest.approx(400.0 / 140.0 * 2.75)
+
+
+def test_ground_truth_names_the_member_pulses_and_offset() -> None:
+    """The ground truth resolves "output" to the member (the carrier of a ring-fixed set) and
+    keeps the pulse count and the offset, what the diagnosis reads from a record."""
+    truth = ground_truth(_physical(tachometer_shaft="output", tachometer_pulses_per_revolution=60,
+                                   planet1_offset_deg=12.5))["tachometer"]
+    assert truth == {"member": "carrier", "pulses_per_revolution": 60,
+                     "shaft_hz": pytest.approx(400.0 / 140.0), "planet1_offset_deg": 12.5}
+
+
+@pytest.mark.parametrize(("fixed", "shaft", "member"), [
+    ("ring", None, "carrier"), ("ring", "input", "sun"), ("sun", "input", "ring"),
+    ("sun", "output", "carrier"), ("carrier", None, "sun"), ("carrier", "output", "ring"),
+    ("ring", "planet", "planet")])
+def test_shaft_names_resolve_to_the_members_that_turn(fixed: str, shaft: str | None,
+                                                      member: str) -> None:
+    """"input" is the driven-in member (the sun, or the ring when the sun is held), "output" the
+    other turning one; the default is the reference shaft, the input when the carrier is held."""
+    data = paper_fig04_dict()
+    data["gearset"]["fixed"] = fixed
+    gs = scenario_from_dict(data).gearset
+    speeds = member_speeds(gs, scenario_from_dict(data).operating)
+    name, hz = tachometer_shaft(gs, speeds, shaft)
+    assert name == member and hz == pytest.approx(abs(getattr(speeds, f"{member}_hz"))) and hz > 0
