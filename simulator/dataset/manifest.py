@@ -6,7 +6,9 @@ Columns (contract, "Datasets", and the project's additions; docs/datasets.md): `
 ``runout_um``, ``fault_phase_deg``, ``fault_modulation``; the gear set ``sun_teeth``,
 ``planet_teeth``, ``ring_teeth``, ``n_planets``, ``fixed``; the record ``mesh_frequency_hz``,
 ``carrier_hz``, ``sample_rate_hz``, ``duration_s``, ``noise_rms_m_s2``, ``speed_drift``,
-``noise_seed``; ``attempts`` (draws tried), ``bytes`` and ``sha256`` of the recording file; then
+``noise_seed``; the tachometer ``tachometer_member`` (the member it sits on, ``"input"`` and
+``"output"`` resolved; empty without one), ``tachometer_pulses_per_revolution``,
+``planet1_offset_deg``; ``attempts`` (draws tried), ``bytes`` and ``sha256`` of the recording file; then
 every drawn value under its dotted key (``operating.mesh_frequency_hz``, ``fault.kind``, ...), in
 the order the draws first appear.
 
@@ -27,6 +29,7 @@ from typing import Any
 from diagnostics.kinematics import member_speeds
 from diagnostics.recordings.atomic import atomic_files
 from simulator.dataset.draw import DrawnRecording
+from simulator.sensor import tachometer_shaft
 
 MANIFEST_CSV = "manifest.csv"
 MANIFEST_PARQUET = "manifest.parquet"
@@ -36,7 +39,8 @@ COLUMNS = (
     "fault_member", "fault_planet", "runout_um", "fault_phase_deg", "fault_modulation",
     "sun_teeth", "planet_teeth", "ring_teeth", "n_planets", "fixed",
     "mesh_frequency_hz", "carrier_hz", "sample_rate_hz", "duration_s", "noise_rms_m_s2",
-    "speed_drift", "noise_seed", "attempts", "bytes", "sha256",
+    "speed_drift", "noise_seed", "tachometer_member", "tachometer_pulses_per_revolution",
+    "planet1_offset_deg", "attempts", "bytes", "sha256",
 )
 
 
@@ -49,7 +53,8 @@ COLUMN_TYPES = {
     "sun_teeth": _INT, "planet_teeth": _INT, "ring_teeth": _INT, "n_planets": _INT,
     "fixed": _TEXT, "mesh_frequency_hz": _REAL, "carrier_hz": _REAL, "sample_rate_hz": _REAL,
     "duration_s": _REAL, "noise_rms_m_s2": _REAL, "speed_drift": _REAL, "noise_seed": _INT,
-    "attempts": _INT, "bytes": _INT, "sha256": _TEXT,
+    "tachometer_member": _TEXT, "tachometer_pulses_per_revolution": _INT,
+    "planet1_offset_deg": _REAL, "attempts": _INT, "bytes": _INT, "sha256": _TEXT,
 }
 
 
@@ -76,6 +81,11 @@ def manifest_row(draw: DrawnRecording, file: str) -> dict[str, Any]:
                    sample_rate_hz=sensor.sample_rate_hz, duration_s=sensor.duration_s,
                    noise_rms_m_s2=sensor.noise_rms_m_s2, speed_drift=sensor.speed_drift,
                    noise_seed=sensor.seed)
+        if sensor.tachometer:
+            member, _ = tachometer_shaft(gs, speeds, sensor.tachometer_shaft)
+            row.update(tachometer_member=member,
+                       tachometer_pulses_per_revolution=sensor.tachometer_pulses_per_revolution,
+                       planet1_offset_deg=sensor.planet1_offset_deg)
         if scenario.faults:
             fault = scenario.faults[0]
             row.update(fault_member=fault.member, fault_planet=fault.planet,

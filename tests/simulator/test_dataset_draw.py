@@ -10,6 +10,8 @@ import pytest
 
 from diagnostics.errors import InputError
 from simulator.dataset import dataset_spec_from_dict, draw_recording
+from simulator.dataset.manifest import manifest_row
+from simulator.recording import ground_truth, simulate_recording
 from tests.conftest import SMALL_SPEC
 
 
@@ -146,3 +148,35 @@ def test_a_bad_value_inside_a_drawn_table_names_its_item() -> None:
     """A bad value in the second item of a whole-table choice is named with the item's index."""
     with pytest.raises(InputError, match=r"gearset\.choice\[1\]\.ring_teeth"):
         _spec(WHOLE_TABLE.replace("ring_teeth = 125", "ring_teeth = -125"))
+
+
+TACHOMETERS = SMALL_SPEC.replace("noise_rms_m_s2 = {range = [0.0, 0.02]}\n", """\
+noise_rms_m_s2 = {range = [0.0, 0.02]}
+tachometer_shaft = {choice = ["carrier", "input"]}
+tachometer_pulses_per_revolution = {choice = [1, 8]}
+planet1_offset_deg = {range = [0.0, 360.0]}
+""")
+
+
+def test_drawn_tachometers_reach_the_manifest_and_the_ground_truth() -> None:
+    """The tachometer's shaft, pulse count and offset are [sensor] values like any other: each
+    drawn value is in the manifest row and in the record's ground truth, the shaft as the
+    member it is ("input" of a ring-fixed set is the sun), so a dataset can hold input-shaft
+    tachometers, encoders and pulses at random carrier angles."""
+    spec = _spec(TACHOMETERS, count=12)
+    draws = [draw_recording(spec, i) for i in range(12)]
+    for d in draws:
+        member = {"carrier": "carrier", "input": "sun"}[d.drawn["sensor.tachometer_shaft"]]
+        ppr, offset = (d.drawn["sensor.tachometer_pulses_per_revolution"],
+                       d.drawn["sensor.planet1_offset_deg"])
+        assert 0.0 <= offset <= 360.0
+        row = manifest_row(d, f"{d.index:06d}.mcap")
+        assert (row["tachometer_member"], row["tachometer_pulses_per_revolution"],
+                row["planet1_offset_deg"]) == (member, ppr, offset)
+        truth = ground_truth(d.scenario)["tachometer"]
+        assert (truth["member"], truth["pulses_per_revolution"],
+                truth["planet1_offset_deg"]) == (member, ppr, offset)
+    assert {d.drawn["sensor.tachometer_shaft"] for d in draws} == {"carrier", "input"}
+    assert {d.drawn["sensor.tachometer_pulses_per_revolution"] for d in draws} == {1, 8}
+    record = simulate_recording(draws[0].scenario, duration_s=0.2)
+    assert record.ground_truth["tachometer"] == ground_truth(draws[0].scenario)["tachometer"]
