@@ -86,6 +86,26 @@ def test_diagnose_json_names_the_faulty_planet(short_scenario: Path, tmp_path: P
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_simulate_takes_the_contracts_planet1_offset_and_diagnose_reads_it_back(
+        short_scenario: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The contract names ``[sensor] planet1_offset_deg`` in scenario files (simulate refused it):
+    with the carrier pulse 137 deg before planet 1, the MCAP's ground truth carries the angle,
+    and a ``--gearset`` file of the set alone still gets planet 1 named."""
+    scenario = tmp_path / "offset.toml"
+    scenario.write_text(short_scenario.read_text().replace(
+        "[sensor]\n", "[sensor]\nplanet1_offset_deg = 137.0\n"))
+    rec = tmp_path / "offset.mcap"
+    assert main(["simulate", str(scenario), "-o", str(rec), "--duration", "8.4"]) == 0
+    assert read_recording(rec).ground_truth["tachometer"]["planet1_offset_deg"] == 137.0
+    gears = tmp_path / "gears.toml"
+    text = short_scenario.read_text()
+    gears.write_text(text[:text.index("[model]")])
+    capsys.readouterr()
+    assert main(["diagnose", str(rec), "--gearset", str(gears), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [(a["source"], a["planet"]) for a in report["attributions"]] == [("planet", 1)]
+
+
 def test_diagnose_of_a_too_short_record_exits_2(short_scenario: Path, tmp_path: Path,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     """A record too short for the order resolution is a user error that says what would work."""
