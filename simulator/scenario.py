@@ -277,17 +277,17 @@ class Scenario(BaseModel):
                     if isinstance(phase, tuple) and len(phase) != n:
                         raise InputError(f"{len(phase)} phases for {n} planets: give one number "
                                          f"or {n} values", f"faults[{k}].{table}.{name}_phase_deg")
-        self._tachometer_turns()
         return self
 
-    def _tachometer_turns(self) -> None:
+    @model_validator(mode="after")
+    def _tachometer_turns(self) -> Scenario:
         """A tachometer on a member that does not turn gives no pulses: refused by its key."""
         shaft = self.sensor.tachometer_shaft
         if shaft is None:
-            return
+            return self
         member = shaft_member(self.gearset, shaft)
         if self.gearset.speed_ratios()[member] != 0.0:
-            return
+            return self
         held = (f"which is held in this set (gearset.fixed = {self.gearset.fixed!r})"
                 if member == self.gearset.fixed else "which does not turn in this set")
         raise InputError(f"tachometer_shaft = {shaft!r} is the {member}, {held} and gives no "
