@@ -8,9 +8,18 @@ The chain follows MATLAB's ``tachorpm`` [1]_ where it fits:
    of the samples below and above the middle of the range, which is insensitive to ringing).
 2. *Edges.* A rising edge is counted when the signal goes from below the lower hysteresis
    threshold (30 % of the way from the low to the high level by default) to above the upper one
-   (70 %); its time is the mid-reference (50 %) crossing inside that transition, interpolated
-   linearly between the two samples that straddle it (the mid-reference instant of ``midcross``).
-   Noise chatter smaller than the hysteresis band cannot create extra edges.
+   (70 %); its time is the centroid of the transition: the first moment of the rises
+   ``x[i+1] - x[i]`` (placed at ``i + 1/2``) over the monotone run of samples around the
+   mid-reference (50 %) crossing. For a symmetric edge that is its mid-reference instant, the
+   instant of ``midcross``; unlike ``midcross``'s linear interpolation between the two samples
+   that straddle the crossing, it carries almost no bias that depends on where the edge falls
+   between samples (a logistic edge of 2.5 samples: at most 3e-5 sample against 0.019; 4 samples:
+   4e-6 against 0.008). That bias matters: at a constant speed the pulses come back at the same
+   sample phases, so a phase-dependent timing error repeats every few pulses and is a phase
+   modulation of every order, at fractional orders where a family sits (a false sun family at
+   12002.5 Hz, 1200.25 samples per carrier turn). An asymmetric edge gets a constant delay,
+   which no order sees. Noise chatter smaller than the hysteresis band cannot create extra
+   edges.
 3. *Clean-up* (not in ``tachorpm``). Spurious pulses (electrical spikes) make intervals much
    shorter than the local median interval; they are removed one at a time, keeping the pulse whose
    removal leaves intervals closest to the median. Missing pulses leave intervals close to an
@@ -23,9 +32,9 @@ The chain follows MATLAB's ``tachorpm`` [1]_ where it fits:
    spline with ``fit_points`` breakpoints through the instantaneous speeds
    ``1 / (pulses_per_revolution * interval)`` placed at the interval mid-times.
 
-Timing accuracy: an edge that spans at least two samples is located to a small fraction of a
-sample; an ideal one-sample step can only be located to +/- 0.5 sample, which at high orders is a
-phase jitter of ``order * 0.5 / samples_per_revolution`` revolutions.
+Timing accuracy: an edge that spans at least two samples is located to 1e-3 sample or better; an
+ideal one-sample step can only be located to +/- 0.5 sample, which at high orders is a phase
+jitter of ``order * 0.5 / samples_per_revolution`` revolutions.
 
 References
 ----------
@@ -285,8 +294,43 @@ def detect_pulses(
             f"no {edge} edge found in the tachometer channel (levels {low:.3g} to {high:.3g} V, "
             f"{x.size} samples): the record may be shorter than one pulse period; record longer "
             "or declare the shaft speed")
-    frac = (mid - x[j]) / (x[j + 1] - x[j])
-    return t0 + (j + frac) / fs
+    return t0 + _edge_centroids(x, j, low, high) / fs
+
+
+#: Longest run of samples, each side of the mid-reference crossing, an edge's centroid is taken
+#: over: a conditioned probe's edge spans a few samples; a slower ramp is still located, by the
+#: part of it nearest the crossing.
+EDGE_HALF_SPAN_SAMPLES = 16
+
+
+@njit(cache=True, nogil=True)
+def _edge_centroids(x: np.ndarray, crossings: np.ndarray, low: float, high: float) -> np.ndarray:
+    """Sample position of each rising edge: the centroid of its rises (module docstring, 2).
+
+    ``crossings[k]`` is the sample ``i`` with ``x[i] < mid <= x[i + 1]``. The edge is the run of
+    strictly rising samples through it, at most :data:`EDGE_HALF_SPAN_SAMPLES` each side, from
+    the last one at or below the low state level to the first at or above the high one; its
+    rises ``x[i+1] - x[i]`` weigh the positions ``i + 1/2``.
+    """
+    out = np.empty(crossings.size)
+    for k in range(crossings.size):
+        j = crossings[k]
+        a = j
+        while (a > 0 and j - a < EDGE_HALF_SPAN_SAMPLES and x[a - 1] < x[a]
+               and x[a] > low):
+            a -= 1
+        b = j + 1
+        while (b < x.size - 1 and b - j < EDGE_HALF_SPAN_SAMPLES and x[b + 1] > x[b]
+               and x[b] < high):
+            b += 1
+        moment = 0.0
+        total = 0.0
+        for i in range(a, b):
+            rise = x[i + 1] - x[i]
+            moment += (i + 0.5) * rise
+            total += rise
+        out[k] = moment / total
+    return out
 
 
 @njit(cache=True, nogil=True)

@@ -105,9 +105,6 @@ def test_a_wrong_declared_pulse_count_is_refused_naming_the_right_one():
     assert "600 rev/s" in err.value.reason and "10 rev/s" in err.value.reason
 
 
-@pytest.mark.xfail(strict=True, reason="the tachometer's mid-level crossing is interpolated "
-                   "linearly (diagnostics/orders/tachometer.py): its error, up to 0.02 sample on "
-                   "the simulated edge, repeats with the sample phase of the pulses")
 def test_edge_timing_at_a_recurring_sample_phase_makes_no_sun_family():
     """At 12002.5 Hz the carrier turns in 1200.25 samples: its pulse comes back at the same
     sample phase every 4 turns, and an edge-timing error that depends on that phase is a

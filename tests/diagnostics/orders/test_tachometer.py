@@ -44,12 +44,30 @@ def tachometer_channel(t: np.ndarray, times: np.ndarray, *, high: float = 5.0,
 
 
 def test_rising_edges_are_located_to_a_fraction_of_a_sample():
-    """Linear interpolation of the mid-level crossing of a ramp-like edge recovers its time
-    between samples; whole-sample edge times would jitter the angle by up to half a sample."""
+    """The centroid of a ramp-like edge's rises recovers its time between samples, to 0.05
+    sample even for a ramp with hard corners (not band-limited: the worst case of the centroid,
+    which a smooth edge does 500 times better, next test); whole-sample edge times would jitter
+    the angle by up to half a sample."""
     t = np.arange(int(FS)) / FS
     true = np.array([0.10003, 0.31237, 0.52391, 0.80004])
     found = detect_pulses(tachometer_channel(t, true), FS)
-    assert found == pytest.approx(true, abs=0.02 / FS)
+    assert found == pytest.approx(true, abs=0.05 / FS)
+
+
+def test_a_smooth_edge_is_located_without_a_bias_that_repeats_with_its_sample_phase():
+    """A logistic edge of 2.5 samples, the simulator's probe: wherever it falls between samples,
+    its time is found within 1e-3 sample. The linear interpolation of the mid-level crossing is
+    off by up to 0.019 sample depending on that phase, and at a constant speed the phase
+    recurs every few pulses: a periodic timing error, i.e. a phase modulation at fractional
+    orders, which reads as a false sideband family."""
+    t = np.arange(4000) / FS
+    true = 0.01 + np.arange(40) * (0.0099 + 1.0 / (40 * FS))   # 40 sub-sample phases
+    scale = 2.5 / 4 / FS
+    u = (t[:, None] - true[None, :]) / scale
+    x = 5.0 * np.sum(0.5 * (1 + np.tanh(0.5 * u)) - 0.5 * (1 + np.tanh(0.5 * (u - 0.004 / scale))),
+                     axis=1)
+    found = detect_pulses(x, FS)
+    assert np.max(np.abs(found - true)) * FS < 1e-3
 
 
 def test_hysteresis_ignores_noise_chatter_on_edges():
@@ -190,8 +208,21 @@ def test_levels_and_edges_are_those_of_the_array_formulas():
     first_above = idx[np.flatnonzero((s[:-1] == -1) & (s[1:] == 1)) + 1]
     crossings = np.flatnonzero((x[:-1] < mid) & (x[1:] >= mid))
     j = crossings[np.searchsorted(crossings, first_above, side="left") - 1]
-    want = (j + (mid - x[j]) / (x[j + 1] - x[j])) / FS
-    np.testing.assert_array_equal(detect_pulses(x, FS), want)
+    want = np.array([_centroid(x, i, low, high) for i in j]) / FS
+    np.testing.assert_allclose(detect_pulses(x, FS), want, rtol=0, atol=1e-12)
+
+
+def _centroid(x: np.ndarray, j: int, low: float, high: float, half_span: int = 16) -> float:
+    """The docstring's edge time: the first moment of the rises over the strictly rising run of
+    samples through the crossing ``j``, from the state levels' reach, at most 16 each side."""
+    a = j
+    while a > 0 and j - a < half_span and x[a - 1] < x[a] and x[a] > low:
+        a -= 1
+    b = j + 1
+    while b < x.size - 1 and b - j < half_span and x[b + 1] > x[b] and x[b] < high:
+        b += 1
+    rises = np.diff(x[a:b + 1])
+    return float(np.sum((np.arange(a, b) + 0.5) * rises) / np.sum(rises))
 
 
 def test_angle_is_the_pchip_of_the_pulses_with_linear_ends():
