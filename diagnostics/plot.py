@@ -18,6 +18,9 @@ carrier is held):
   of that member's first-order sidebands ``l H_m +/- H_x/c + k`` (the family a run-out of the member
   would create, Inalpolat & Kahraman 2010, Section 3; McFadden & Smith 1985 for the ``+ k``
   shifts), the lines the fit found significant drawn darker;
+* the known lines of the rest of the machine declared in the gear-set file (a further stage's
+  mesh, shaft harmonics, the mains, bearings: the report's ``known_lines``), dotted grey across
+  the axes: lines that are never evidence;
 * the strongest evidence of every attribution labelled with its order and family. The labels sit
   in one row above the spectrum and are spread sideways until no two overlap, each tied to its
   line by a leader; labels that do not fit the width of the axes are left out, weakest first.
@@ -127,13 +130,18 @@ def plot_diagnosis(diagnosis: Diagnosis, ax: Axes | None = None, *,
     rows = [m for m in MEMBERS if m in diagnosis.families and diagnosis.families[m].judgeable]
     strip = len(rows) * RUG_ROW_FRACTION
     _draw_rug(ax, diagnosis, rows, lo, hi)
+    known = [k.order for k in report.known_lines if lo < k.order < hi]
+    if known:
+        ax.vlines(known, 0.0, 1.0, transform=ax.get_xaxis_transform(), colors="0.55",
+                  linestyles=":", lw=0.9, zorder=1.5, gid="known-lines")
 
     verdict = ", ".join(f"{a.source}{'' if a.planet is None else f' {a.planet}'} "
                         f"({a.modulation}, {100 * a.confidence:.0f} %)"
                         for a in report.attributions) or "healthy (no member judged faulty)"
     ax.set_title(f"{report.record.source or 'record'}: {verdict}", fontsize=10)
     ax.set_xlabel(f"order of the {report.record.reference_shaft} (H_m = {hm:g})\n"
-                  "rug: each family's first-order sidebands l H_m +/- H_x/c + k, significant ones dark",
+                  "rug: each family's first-order sidebands l H_m +/- H_x/c + k, significant ones dark"
+                  + ("; dotted: known lines of the machine, never evidence" if known else ""),
                   fontsize=9)
     ax.set_ylabel(f"amplitude (m/s^2, peak), {spec.window} window")
     ax.grid(True, which="major", alpha=0.25)

@@ -152,3 +152,18 @@ def test_nothing_declared_leaves_the_report_without_known_lines() -> None:
     """Without [[stages]] or [known_lines] nothing is known: the analysis is the plain one."""
     rec, tables = independent_record()
     assert diagnose(rec, gear_context(rec, tables)).report.known_lines == ()
+
+
+def test_the_plot_marks_every_known_line_in_its_window() -> None:
+    """The annotated spectrum shows a person why a strong line did not count: each declared line
+    in the plotted window is drawn, dotted, across the axes."""
+    from diagnostics.plot import plot_diagnosis
+
+    rec, tables = _with_stray_line(PLANET_LINE_ORDER, 0.05)
+    tables = {**tables, "known_lines": {"bearings": [
+        {"name": "carrier bearing cage", "shaft": "carrier", "order": PLANET_LINE_ORDER,
+         "harmonics": 1}]}}
+    fig = plot_diagnosis(diagnose(rec, gear_context(rec, tables)))
+    marks = [c for c in fig.axes[0].collections if c.get_gid() == "known-lines"]
+    assert len(marks) == 1
+    assert marks[0].get_segments()[0][0][0] == pytest.approx(PLANET_LINE_ORDER, abs=1e-5)

@@ -273,6 +273,9 @@
       ...(report.unjudged || []).map((u) => node("li", { class: "unjudged" },
         node("strong", {}, `Cannot be judged: ${u.member}. `), u.reason)),
       ...report.ambiguities.map((w) => node("li", { class: "ambiguity" }, node("strong", {}, "Ambiguity: "), w)),
+      ...(report.known_lines || []).filter((k) => k.explains.length).map((k) => node("li",
+        { class: "known-line" }, node("strong", {}, `Known line: ${k.label}`),
+        ` at order ${fixed(k.order, 3)} (${k.source}), not evidence; it explains ${k.explains.join(", ")}.`)),
     ];
     $("notes").replaceChildren(items.length ? node("ul", { class: "notes" }, ...items)
       : node("p", { class: "none" }, "None."));
