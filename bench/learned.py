@@ -1,34 +1,46 @@
 """A learned baseline beside the rule-based attribution, on gear sets the model has never seen.
 
-Run: ``.venv/bin/python bench/learned.py [--train DIR --eval DIR] [--work DIR] [--quick]``.
+Run: ``.venv/bin/python bench/learned.py [--train DIR ... --eval DIR ...] [--work DIR] [--quick]``.
 
-With ``--train`` and ``--eval`` it reads two dataset directories (``sidebands dataset`` output:
-recordings and ``manifest.csv``). Without them it writes two itself, in the same layout, under
-``--work`` (default ``/tmp/sidebands-learned``; a second run reuses the recordings and the
-cached features): random gear sets, drawn once and dealt out so that the training and the
-evaluation datasets share none (``TRAIN_SETS`` and ``EVAL_SETS`` of them, ``PER_SET`` records
-each, about a quarter healthy, the rest run-outs of every member whose run-out shows as a family
-of its own: the sun and the planets with the ring fixed, the ring and the planets with the sun
-fixed; a held member's run-out needs a baseline record and is left out, as in the attribution
-benchmark's judgeable set).
+With ``--train`` and ``--eval`` it reads dataset directories, each the output of ``sidebands
+dataset`` (recordings and their manifest) or a folder of such outputs, and takes every label
+from their manifests. Without them it writes its own through the same generator
+(``simulator.dataset.generate_dataset``, the code ``sidebands dataset`` runs), on one local Dask
+cluster of ``--workers`` processes, under ``--work`` (default ``/tmp/sidebands-learned``): one
+dataset spec per gear set (``gearset_spec``), written to ``WORK/full/train/NN-ZS-ZP-ZR-N`` and
+``WORK/full/eval/...``. A second run reuses the recordings (the generator's done markers) and the
+cached features.
 
-Each gear set: ``Z_p`` in 17-35, ``Z_s`` in 19-80 (``Z_s != Z_p``), ``Z_r = Z_s + 2 Z_p``, ``N`` in
-3-6 equally spaced with ``(Z_s + Z_r)/N`` whole and the planets' tip circles clear of each other,
-no two families on the same fractional order; ring fixed (70 %) or sun fixed; families separable
-in at most ``MAX_REVOLUTIONS`` revolutions and a quasi-static speed limit (below) of at least
-``MIN_SPEED_CAP_HZ`` (else redrawn: short records). Each record: carrier speed uniform between
-4 rev/s and the lower of 8 rev/s and the speed that puts the mesh frequency at half the set's
-first natural frequency (the quasi-static regime of ``bench/attribution.py``),
-run-out 5-40 um ("am+fm", the physical run-out), run-out angle uniform, white noise at an SNR
-uniform in 0-30 dB, speed drift up to 2 %, tachometer on, 12.8 kHz, and as many revolutions as
-the resolution check asks (times 1.25, at least 24): short records, so the benchmark runs in
-minutes.
+Population (``population_specs``): random gear sets, drawn once and dealt out so that the
+training and the evaluation datasets share none (``TRAIN_SETS`` and ``EVAL_SETS`` of them,
+``PER_SET`` records each). Each gear set: ``Z_p`` in 17-35, ``Z_s`` in 19-80 (``Z_s != Z_p``),
+``Z_r = Z_s + 2 Z_p``, ``N`` in 3-6 equally spaced with ``(Z_s + Z_r)/N`` whole and the planets'
+tip circles clear of each other, no two families on the same fractional order; ring fixed (70 %)
+or sun fixed; families separable in at most ``MAX_REVOLUTIONS`` revolutions and a quasi-static
+speed limit (below) of at least ``MIN_SPEED_CAP_HZ`` (else redrawn: short records). Its spec
+fixes the gear set and draws, per record: healthy for exactly a quarter (``healthy_fraction``),
+the others a run-out of a member whose run-out shows as a family of its own (two fault kinds of
+equal weight: the sun or the ring, whichever turns, and a planet, any of them; a held member's
+run-out needs a baseline record and is left out, as in the attribution benchmark's judgeable
+set); run-out 5-40 um ("am+fm", the physical run-out), run-out angle uniform; carrier speed
+uniform between 4 rev/s and the lower of 8 rev/s and the speed that puts the mesh frequency at
+half the set's first natural frequency (the quasi-static regime of ``bench/attribution.py``);
+speed drift up to 2 %; tachometer on; 12.8 kHz; a duration that holds, at 4 rev/s, as many
+revolutions as the resolution check asks (times 1.25, at least 24), so every record holds at
+least those (short records: the benchmark runs in minutes); white noise of an RMS drawn from 31
+levels 0, 1, ..., 30 dB below the RMS of a noise-free pilot record of the set at the geometric
+middle of its speed range (``pilot_rms``). The acceleration grows about as the square of the
+speed, so a record's SNR spreads up to 6 dB either side of its drawn level; the tables use each
+record's measured SNR, the RMS of its acceleration without the noise over the noise RMS
+(``record_snr_db``: ``var(x) - sigma^2`` over ``sigma^2``, the manifest's ``noise_rms_m_s2``),
+which needs no pilot and works on any dataset.
 
 The model (:class:`diagnostics.learned.model.LearnedAttributor`) is trained on the training
-dataset's features and evaluated on the evaluation dataset, which it refuses if a gear set is
-shared; the rule-based verdict on the same evaluation records is the report's top attribution
-(``healthy`` without one). Prints the counts, both accuracies and confusion matrices, the
-per-class recall of each, a cross-validation by record against one by gear set, the model's
+datasets' features and evaluated on the evaluation datasets; the manifests' gear sets are checked
+to be disjoint before any record is diagnosed, and the model refuses an evaluation on a gear set
+it was trained on. The rule-based verdict on the same evaluation records is the report's top
+attribution (``healthy`` without one). Prints the counts, both accuracies and confusion matrices,
+the per-class recall of each, a cross-validation by record against one by gear set, the model's
 permutation importances and a paragraph computed from them; writes them to
 ``bench/learned-results.md`` (not with ``--quick``) and the model to ``WORK/model.zip``. Exits 0
 whatever the outcome.
@@ -44,14 +56,12 @@ if __name__ == "__main__":
         os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import csv  # noqa: E402
-import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from collections import Counter  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -65,7 +75,8 @@ TRAIN_SETS, EVAL_SETS, PER_SET = 10, 6, 14
 QUICK_TRAIN_SETS, QUICK_EVAL_SETS, QUICK_PER_SET = 3, 2, 4
 HEALTHY_SHARE = 0.25
 SAMPLE_RATE_HZ = 12_800.0
-SNR_RANGE_DB = (0.0, 30.0)
+#: Noise levels below the pilot record's RMS, dB (one drawn per record).
+NOISE_LEVELS_DB = tuple(float(v) for v in range(0, 31))
 RUNOUT_RANGE_UM = (5.0, 40.0)
 DRIFT_MAX = 0.02
 CARRIER_RANGE_HZ = (4.0, 8.0)
@@ -75,12 +86,10 @@ MIN_REVOLUTIONS = 24
 #: would cost the benchmark most of its time.
 MAX_REVOLUTIONS = 60
 MIN_SPEED_CAP_HZ = 5.0
+#: The pilot record's length (s): long enough for a stable RMS, short enough to cost nothing.
+PILOT_DURATION_S = 0.5
 WORKERS = 2
 CLASSES = ("healthy", "sun", "ring", "planet")
-MANIFEST_FIELDS = ("index", "file", "status", "error", "fault_member", "fault_planet",
-                   "runout_um", "sun_teeth", "planet_teeth", "ring_teeth", "n_planets", "fixed",
-                   "carrier_hz", "duration_s", "snr_db", "speed_drift", "phase_deg", "seed")
-
 
 # ------------------------------------------------------------------------------------------------
 # gear sets and record specifications
@@ -157,158 +166,173 @@ def _revolutions_needed(table: dict) -> int:
     return max(MIN_REVOLUTIONS, math.ceil(1.25 * need.whole_revolutions))
 
 
-def make_specs(rng: np.random.Generator, gearsets: list[dict], per_set: int) -> list[dict]:
-    """The labelled records of one dataset (deterministic for the generator's state)."""
-    specs: list[dict] = []
-    for table in gearsets:
-        gs = _gearset(table)
-        members = [m for m in ("sun", "ring", "planet") if m != table["fixed"]]
-        cap = min(CARRIER_RANGE_HZ[1], _speed_cap_hz(table))
-        lo = CARRIER_RANGE_HZ[0]
-        revs = _revolutions_needed(table)
-        healthy = max(1, round(per_set * HEALTHY_SHARE))
-        labels = ["healthy"] * healthy + [members[i % len(members)] for i in range(per_set - healthy)]
-        for label in labels:
-            fc = float(rng.uniform(lo, cap))
-            spec = {"index": len(specs), "gearset": table, "fault_member": label,
-                    "fault_planet": int(rng.integers(1, gs.n_planets + 1)) if label == "planet"
-                    else None,
-                    "runout_um": float(rng.uniform(*RUNOUT_RANGE_UM)) if label != "healthy" else 0.0,
-                    "phase_deg": float(rng.uniform(0.0, 360.0)),
-                    "carrier_hz": fc, "duration_s": revs / fc,
-                    "snr_db": float(rng.uniform(*SNR_RANGE_DB)),
-                    "speed_drift": float(rng.uniform(-DRIFT_MAX, DRIFT_MAX)),
-                    "seed": int(rng.integers(1, 2**31 - 1))}
-            specs.append(spec)
-    return specs
+# ------------------------------------------------------------------------------------------------
+# the population: one dataset spec per gear set, through the project's generator
+# ------------------------------------------------------------------------------------------------
+def _group_seed(seed: int, *path: int) -> int:
+    """The dataset seed of one gear set's spec (split 0 training, 1 evaluation; the set's
+    position), independent of the other specs."""
+    return int(np.random.SeedSequence([seed, *path]).generate_state(2, np.uint64)[0] >> 1)
 
 
-# ------------------------------------------------------------------------------------------------
-# one record (worker): simulate, add noise, write, diagnose
-# ------------------------------------------------------------------------------------------------
-def _scenario(spec: dict):
+def _carrier_range_hz(table: dict) -> tuple[float, float]:
+    """The set's carrier-speed range, rev/s: 4 rev/s to the lower of 8 rev/s and the cap."""
+    return CARRIER_RANGE_HZ[0], min(CARRIER_RANGE_HZ[1], _speed_cap_hz(table))
+
+
+def pilot_rms(table: dict) -> float:
+    """RMS of a noise-free healthy record of the set at the geometric middle of its speed
+    range (m/s^2, mean removed): the reference of its noise levels."""
+    from simulator.recording import simulate_recording
     from simulator.scenario import scenario_from_dict
 
-    gs = _gearset(spec["gearset"])
-    faults = []
-    if spec["fault_member"] != "healthy":
-        fault = {"member": spec["fault_member"], "runout_um": spec["runout_um"],
-                 "phase_deg": spec["phase_deg"], "modulation": "am+fm"}
-        if spec["fault_planet"] is not None:
-            fault["planet"] = spec["fault_planet"]
-        faults.append(fault)
-    data = {"gearset": spec["gearset"],
-            "operating": {"mesh_frequency_hz": spec["carrier_hz"] * gs.orders("carrier").mesh},
-            "model": {"convention": "physical", "fm_form": "phase"}, "faults": faults,
-            "sensor": {"sample_rate_hz": SAMPLE_RATE_HZ, "duration_s": spec["duration_s"],
-                       "speed_drift": spec["speed_drift"], "noise_rms_m_s2": 0.0,
-                       "tachometer": True}}
+    lo, hi = _carrier_range_hz(table)
+    data = {"gearset": table,
+            "operating": {"mesh_frequency_hz": math.sqrt(lo * hi)
+                          * _gearset(table).orders("carrier").mesh},
+            "model": {"convention": "physical", "fm_form": "phase"}, "faults": [],
+            "sensor": {"sample_rate_hz": SAMPLE_RATE_HZ, "duration_s": PILOT_DURATION_S,
+                       "noise_rms_m_s2": 0.0, "tachometer": True}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return scenario_from_dict(data)
+        scenario = scenario_from_dict(data)
+    return float(np.std(np.asarray(simulate_recording(scenario).acceleration_m_s2)))
 
 
-def file_name(spec: dict) -> str:
-    return f"{spec['index']:06d}.mcap"
+def gearset_spec(table: dict, count: int, seed: int, reference_rms: float):
+    """The dataset spec of ``count`` records of one gear set (module docstring), validated by
+    ``simulator.dataset.dataset_spec_from_dict``: the gear set fixed, the rest drawn."""
+    from simulator.dataset import dataset_spec_from_dict
+
+    lo, hi = _carrier_range_hz(table)
+    mesh_order = _gearset(table).orders("carrier").mesh
+    central = next(m for m in ("sun", "ring") if m != table["fixed"])
+    runout = {"runout_um": {"range": list(RUNOUT_RANGE_UM)},
+              "phase_deg": {"range": [0.0, 360.0]}, "modulation": "am+fm"}
+    data = {
+        "dataset": {"count": count, "seed": seed, "healthy_fraction": HEALTHY_SHARE},
+        "gearset": dict(table),
+        "operating": {"mesh_frequency_hz": {"range": [lo * mesh_order, hi * mesh_order]}},
+        "model": {"convention": "physical", "fm_form": "phase"},
+        "faults": [{"member": central, **runout}, {"member": "planet", "planet": "any", **runout}],
+        "sensor": {"sample_rate_hz": SAMPLE_RATE_HZ,
+                   "duration_s": _revolutions_needed(table) / CARRIER_RANGE_HZ[0],
+                   "speed_drift": {"range": [-DRIFT_MAX, DRIFT_MAX]},
+                   "noise_rms_m_s2": {"choice": [reference_rms * 10.0 ** (-db / 20.0)
+                                                 for db in NOISE_LEVELS_DB]},
+                   "tachometer": True},
+    }
+    return dataset_spec_from_dict(data, f"gear set {_set_name(table)}")
 
 
-def run_one(job: tuple[dict, str, str]) -> dict:
-    """Write the record (unless it exists) and return its manifest row and its features."""
-    import dataclasses
+def _set_name(table: dict) -> str:
+    return "-".join(str(table[k]) for k in ("sun_teeth", "planet_teeth", "ring_teeth",
+                                            "n_planets"))
 
-    from diagnostics.learned.dataset import record_features
-    from diagnostics.recordings.file_io import write_recording
-    from simulator.recording import simulate_recording
-    from simulator.sensor import add_noise
 
-    spec, directory, cache = job
-    path = Path(directory) / file_name(spec)
-    row = {k: spec.get(k) for k in MANIFEST_FIELDS}
-    row.update({k: spec["gearset"][k] for k in ("sun_teeth", "planet_teeth", "ring_teeth",
-                                                  "n_planets", "fixed")},
-               file=path.name, status="ok", error="")
+def population_specs(seed: int, quick: bool, reference=pilot_rms) -> dict[str, list[tuple]]:
+    """``{"train": [(name, spec), ...], "eval": [...]}``: the gear sets drawn once from ``seed``
+    and dealt out, so the two splits share none; ``reference(table)`` gives a set's pilot RMS."""
+    n_train, n_eval, per = ((QUICK_TRAIN_SETS, QUICK_EVAL_SETS, QUICK_PER_SET) if quick
+                            else (TRAIN_SETS, EVAL_SETS, PER_SET))
+    sets = draw_gearsets(np.random.default_rng(seed), n_train + n_eval)
+    out: dict[str, list[tuple]] = {"train": [], "eval": []}
+    for i, table in enumerate(sets):
+        split = 0 if i < n_train else 1
+        name = f"{i:02d}-{_set_name(table)}"
+        spec = gearset_spec(table, per, _group_seed(seed, split, i), reference(table))
+        out["train" if split == 0 else "eval"].append((name, spec))
+    return out
+
+
+def write_datasets(jobs: list[tuple[object, Path]], workers: int) -> tuple[int, int]:
+    """Make (or complete) every ``(spec, directory)`` with the generator on one local Dask
+    cluster of ``workers`` processes, several specs at a time so no worker waits on another's
+    last record. Returns (recordings written by this run, recordings failed)."""
+    from simulator.dataset import dask_client, generate_dataset
+
     t0 = time.perf_counter()
-    simulated = False
-    try:
-        scenario = _scenario(spec)
-        if not _written(path, scenario):
-            clean = simulate_recording(scenario)
-            x = np.asarray(clean.acceleration_m_s2)
-            noise = float(np.std(x)) / 10.0 ** (spec["snr_db"] / 20.0)
-            # The noise is added after the simulation, at an SNR against the clean record's RMS
-            # (as bench/attribution.py does); the written scenario says how much.
-            table = dict(clean.scenario)
-            table["sensor"] = {**table["sensor"], "noise_rms_m_s2": noise}
-            write_recording(dataclasses.replace(clean, acceleration_m_s2=add_noise(
-                x, noise, spec["seed"]), scenario=table), path)
-            simulated = True
-    except Exception as exc:  # noqa: BLE001 - a failed record is reported, not fatal
-        row.update(status="failed", error=f"{type(exc).__name__}: {exc}")
-        return {"row": row, "result": None, "t": time.perf_counter() - t0, "simulated": simulated}
-    key = (row["sun_teeth"], row["planet_teeth"], row["ring_teeth"], row["n_planets"])
-    result = record_features(path, spec["fault_member"], key, cache_dir=cache)
-    return {"row": row, "result": result, "t": time.perf_counter() - t0, "simulated": simulated}
+    written = failed = 0
+    with dask_client(workers=workers) as client, ThreadPoolExecutor(workers + 1) as pool:
+        futures = [pool.submit(generate_dataset, spec, directory, client=client)
+                   for spec, directory in jobs]
+        for i, future in enumerate(futures, 1):
+            result = future.result()
+            written += result.written
+            failed += result.failed
+            print(f"  {result.directory.parent.name}/{result.directory.name}: "
+                  f"{result.written} written, {result.skipped} reused, {result.failed} failed "
+                  f"({i}/{len(jobs)} datasets, {time.perf_counter() - t0:.0f} s)", flush=True)
+    return written, failed
 
 
-def _written(path: Path, scenario) -> bool:
-    """Whether ``path`` holds the record of ``scenario`` already (a rerun reuses it; a changed
-    design, whose index now names another record, is simulated again)."""
+# ------------------------------------------------------------------------------------------------
+# reading datasets: labels from the manifests, features from the diagnosis
+# ------------------------------------------------------------------------------------------------
+def dataset_dirs(paths: list[Path]) -> list[Path]:
+    """The dataset directories of ``paths``: each one that has a manifest, or, for a folder of
+    datasets, its sub-folders that do (sorted)."""
+    from diagnostics.errors import InputError
+
+    out: list[Path] = []
+    for path in paths:
+        if (path / "manifest.csv").is_file():
+            out.append(path)
+            continue
+        subs = sorted(p for p in path.iterdir() if (p / "manifest.csv").is_file()) \
+            if path.is_dir() else []
+        if not subs:
+            raise InputError("neither a dataset (no manifest.csv) nor a folder of datasets: give "
+                             "the output of `sidebands dataset`", str(path))
+        out.extend(subs)
+    return out
+
+
+def manifest_gear_sets(directories: list[Path]) -> set[tuple[int, ...]]:
+    """The gear sets ``(sun, planet, ring teeth, planets)`` the manifests list (rows ``ok``)."""
+    from diagnostics.learned.dataset import gear_set_of, read_manifest
+
+    return {gear_set_of(row) for d in directories for row in read_manifest(d)
+            if row["status"] == "ok"}
+
+
+def record_snr_db(path: str, noise_rms_m_s2: float) -> float:
+    """A record's SNR, dB: the RMS of its acceleration without the added white noise over the
+    noise RMS, ``10 log10((var(x) - sigma^2) / sigma^2)`` (the noise is independent of the
+    signal, so their variances add). ``inf`` without noise; ``-inf`` when the record's variance
+    is not above the noise's."""
     from diagnostics.recordings.file_io import read_recording
 
-    if not path.exists():
-        return False
-    try:
-        written = dict(read_recording(path).scenario or {})
-    except Exception:  # noqa: BLE001 - a damaged file is written again
-        return False
-    wanted = json.loads(scenario.model_dump_json())
-    for table in (written, wanted):
-        table["sensor"] = {k: v for k, v in (table.get("sensor") or {}).items()
-                           if k != "noise_rms_m_s2"}
-    return json.dumps(written, sort_keys=True) == json.dumps(wanted, sort_keys=True)
+    if noise_rms_m_s2 <= 0.0:
+        return math.inf
+    var = float(np.var(np.asarray(read_recording(path).acceleration_m_s2)))
+    signal = var - noise_rms_m_s2 ** 2
+    return 10.0 * math.log10(signal / noise_rms_m_s2 ** 2) if signal > 0.0 else -math.inf
 
 
-def write_dataset(directory: Path, specs: list[dict], cache: Path, workers: int) -> int:
-    """Write (or complete) a dataset directory: recordings and ``manifest.csv``; returns the
-    number of recordings simulated (the others were there already)."""
-    directory.mkdir(parents=True, exist_ok=True)
-    rows: list[dict] = []
-    simulated = 0
-    t0 = time.perf_counter()
-    jobs = [(s, str(directory), str(cache)) for s in specs]
+def read_features(directories: list[Path], cache: Path, workers: int):
+    """Features of every ``ok`` recording of the datasets, on ``workers`` processes, and each
+    usable record's measured SNR (``record_snr_db``), in the order of the features."""
+    from diagnostics.learned.dataset import DatasetFeatures, dataset_records, read_manifest
+
+    jobs = []
+    for directory in directories:
+        noise = {str(directory / r["file"]): float(r["noise_rms_m_s2"] or 0.0)
+                 for r in read_manifest(directory)}
+        jobs += [(str(p), lab, key, str(cache), noise[str(p)])
+                 for p, lab, key in dataset_records(directory)]
     with ProcessPoolExecutor(workers) as pool:
-        for i, out in enumerate(pool.map(run_one, jobs), 1):
-            rows.append(out["row"])
-            simulated += out["simulated"]
-            if i % 10 == 0 or i == len(jobs):
-                print(f"  {directory.name}: {i}/{len(jobs)} records, "
-                      f"{time.perf_counter() - t0:.0f} s", flush=True)
-    rows.sort(key=lambda r: r["index"])
-    tmp = directory / "manifest.csv.tmp"
-    with tmp.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, MANIFEST_FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(directory / "manifest.csv")
-    return simulated
+        results = list(pool.map(_features_job, jobs))
+    data = DatasetFeatures.of([r for r, _ in results])
+    snr = dict((r.file, s) for r, s in results)
+    return data, [snr[f] for f in data.files]
 
 
-def read_features(directory: Path, cache: Path, workers: int):
-    """Features of every recording of a dataset directory, on ``workers`` processes."""
-    from diagnostics.learned.dataset import DatasetFeatures, dataset_records
-
-    records = dataset_records(directory)
-    with ProcessPoolExecutor(workers) as pool:
-        results = list(pool.map(_features_job, [(str(p), lab, key, str(cache))
-                                                for p, lab, key in records]))
-    return DatasetFeatures.of(results)
-
-
-def _features_job(job: tuple) -> object:
+def _features_job(job: tuple) -> tuple:
     from diagnostics.learned.dataset import record_features
 
-    path, label, key, cache = job
-    return record_features(path, label, tuple(key), cache_dir=cache)
+    path, label, key, cache, noise = job
+    return record_features(path, label, tuple(key), cache_dir=cache), record_snr_db(path, noise)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -399,10 +423,12 @@ def explain(truth: list[str], rule: list[str], learned: list[str], snr: list[flo
     return text
 
 
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--train", type=Path, help="a training dataset directory")
-    parser.add_argument("--eval", type=Path, help="an evaluation dataset directory")
+    parser.add_argument("--train", type=Path, nargs="+",
+                        help="training datasets (`sidebands dataset` outputs, or folders of them)")
+    parser.add_argument("--eval", type=Path, nargs="+", help="evaluation datasets (the same)")
     parser.add_argument("--work", type=Path, default=Path("/tmp/sidebands-learned"))
     parser.add_argument("--quick", action="store_true", help="a few records, for a smoke run")
     parser.add_argument("--workers", type=int, default=WORKERS)
@@ -412,6 +438,7 @@ def main(argv: list[str] | None = None) -> int:
                         "script, except with --quick)")
     args = parser.parse_args(argv)
 
+    from diagnostics.learned.dataset import check_disjoint
     from diagnostics.learned.model import LearnedAttributor
 
     t0 = time.perf_counter()
@@ -419,49 +446,56 @@ def main(argv: list[str] | None = None) -> int:
     if (args.train is None) != (args.eval is None):
         parser.error("give both --train and --eval, or neither")
     if args.train is None:
-        n_train, n_eval, per = ((QUICK_TRAIN_SETS, QUICK_EVAL_SETS, QUICK_PER_SET) if args.quick
-                                else (TRAIN_SETS, EVAL_SETS, PER_SET))
-        rng = np.random.default_rng(args.seed)
-        sets = draw_gearsets(rng, n_train + n_eval)
-        tag = "quick" if args.quick else "full"
-        train_dir, eval_dir = args.work / f"{tag}-train", args.work / f"{tag}-eval"
-        print(f"writing the datasets under {args.work} ({n_train} training and {n_eval} "
-              f"evaluation gear sets, {per} records each)", flush=True)
-        simulated = write_dataset(train_dir, make_specs(rng, sets[:n_train], per), cache,
-                                  args.workers)
-        simulated += write_dataset(eval_dir, make_specs(rng, sets[n_train:], per), cache,
-                                   args.workers)
+        root = args.work / ("quick" if args.quick else "full")
+        specs = population_specs(args.seed, args.quick)
+        jobs = [(spec, root / split / name) for split in ("train", "eval")
+                for name, spec in specs[split]]
+        print(f"writing the datasets under {root} with the dataset generator "
+              f"({len(specs['train'])} training and {len(specs['eval'])} evaluation gear sets, "
+              f"one spec each, {jobs[0][0].dataset.count} records each)", flush=True)
+        simulated, failed = write_datasets(jobs, args.workers)
+        train_paths, eval_paths = [root / "train"], [root / "eval"]
     else:
-        train_dir, eval_dir = args.train, args.eval
-        simulated = 0
-    train = read_features(train_dir, cache, args.workers)
-    evaluation = read_features(eval_dir, cache, args.workers)
+        train_paths, eval_paths = args.train, args.eval
+        simulated = failed = 0
+    train_dirs, eval_dirs = dataset_dirs(train_paths), dataset_dirs(eval_paths)
+    # The split by gear set, from the manifests, before any record is diagnosed.
+    check_disjoint(sorted(manifest_gear_sets(train_dirs)), sorted(manifest_gear_sets(eval_dirs)),
+                   "the training and evaluation manifests")
+    t_made = time.perf_counter() - t0
+    train, _ = read_features(train_dirs, cache, args.workers)
+    evaluation, snr = read_features(eval_dirs, cache, args.workers)
     t_data = time.perf_counter() - t0
 
     model = LearnedAttributor.train(train.features, train.labels, train.gear_sets, seed=args.seed)
-    model.check_unseen(evaluation.gear_sets, str(eval_dir))
+    model.check_unseen(evaluation.gear_sets, ", ".join(map(str, eval_paths)))
     args.work.mkdir(parents=True, exist_ok=True)
     model.save(args.work / "model.zip")
     model = LearnedAttributor.load(args.work / "model.zip")
     learned = model.predict(evaluation.features)
     truth, rule = list(evaluation.labels), list(evaluation.rule)
-    snr = _snr_of(eval_dir, evaluation.files)
 
     def sets_of(d) -> str:
-        return ", ".join("/".join(str(v) for v in g[:3]) + f" N={g[3]}" for g in sorted(set(d.gear_sets)))
+        return ", ".join("/".join(str(v) for v in g[:3]) + f" N={g[3]}"
+                         for g in sorted(set(d.gear_sets)))
+
+    def where(paths: list[Path], dirs: list[Path]) -> str:
+        return f"{len(dirs)} dataset(s) under {', '.join(map(str, paths))}"
 
     out = ["# Learned baseline\n",
            f"Training: {len(train.labels)} records of {len(set(train.gear_sets))} gear sets "
            f"({dict(sorted(Counter(train.labels).items()))}; {len(train.refused)} refused by the "
-           f"diagnosis) from {train_dir}: {sets_of(train)}.\n",
+           f"diagnosis) from {where(train_paths, train_dirs)}: {sets_of(train)}.\n",
            f"Evaluation: {len(truth)} records of {len(set(evaluation.gear_sets))} other gear sets "
            f"({dict(sorted(Counter(truth).items()))}; {len(evaluation.refused)} refused) from "
-           f"{eval_dir}: {sets_of(evaluation)}. No evaluation gear set is in the training "
-           "(checked).\n",
-           f"Wall time {time.perf_counter() - t0:.0f} s with {args.workers} workers ({t_data:.0f} s "
-           f"of it making and reading the datasets; {simulated} recordings simulated in this "
-           "run, the others and their features reused from the work folder).\n",
-           f"Accuracy on the evaluation records: rules {pct(sum(map(str.__eq__, truth, rule)), len(truth))}, "
+           f"{where(eval_paths, eval_dirs)}: {sets_of(evaluation)}. No evaluation gear set is "
+           "in the training (checked on the manifests and by the model).\n",
+           f"Wall time {time.perf_counter() - t0:.0f} s with {args.workers} workers "
+           f"({t_made:.0f} s making the datasets with the generator, {simulated} recordings "
+           f"simulated in this run and {failed} failed, the others reused; {t_data - t_made:.0f} s "
+           "diagnosing them, cached features reused).\n",
+           f"Accuracy on the evaluation records: rules "
+           f"{pct(sum(map(str.__eq__, truth, rule)), len(truth))}, "
            f"learned {pct(sum(map(str.__eq__, truth, learned)), len(truth))}.\n",
            "## Rule-based attribution (top attribution, or healthy)\n",
            confusion_table(truth, rule) + "\n",
@@ -471,31 +505,41 @@ def main(argv: list[str] | None = None) -> int:
            table(["class", "rules", "learned"],
                  [[c, pct(*recall(truth, rule, c)), pct(*recall(truth, learned, c))]
                   for c in CLASSES if c in truth]) + "\n"]
-    if snr:
-        edges = [0.0, 10.0, 20.0, 30.0]
-        rows = []
-        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
-            idx = [i for i, s in enumerate(snr) if lo <= s < hi or (hi == edges[-1] and s == hi)]
-            rows.append([f"{lo:g}-{hi:g} dB",
-                         pct(sum(truth[i] == rule[i] for i in idx), len(idx)),
+    edges = [-math.inf, 0.0, 10.0, 20.0, 30.0, math.inf]
+    rows = []
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        idx = [i for i, s in enumerate(snr) if lo <= s < hi]
+        if idx:
+            label = (f"below {hi:g} dB" if lo == -math.inf else f"{lo:g} dB and above"
+                     if hi == math.inf else f"{lo:g}-{hi:g} dB")
+            rows.append([label, pct(sum(truth[i] == rule[i] for i in idx), len(idx)),
                          pct(sum(truth[i] == learned[i] for i in idx), len(idx))])
-        out += ["## Accuracy by SNR band\n", table(["SNR", "rules", "learned"], rows) + "\n"]
+    out += ["## Accuracy by SNR band\n",
+            "Each record's measured SNR (the RMS of its acceleration without the noise over the "
+            "noise RMS of its manifest row):\n",
+            table(["SNR", "rules", "learned"], rows) + "\n"]
     ranked = importance(model, evaluation.features, truth, args.seed)
-    by_record, by_set = cross_validation(train, args.seed)
-    spread = 100 * math.sqrt(by_set * (1 - by_set) / max(len(train.labels), 1))
-    noise = f"the folds' sampling noise (+/- {spread:.1f} points)"
-    if abs(by_record - by_set) * 100 < 2 * spread:
-        verdict = (f"within {noise}: these features carry little of a gear set's identity, so the "
-                   "split guards against a leak this feature set does not show")
+    cv = cross_validation(train, args.seed)
+    in_sample = 100 * np.mean(np.array(model.predict(train.features)) == np.array(train.labels))
+    if cv is None:
+        out += ["## Split by record against split by gear set\n",
+                "Too few training gear sets or records per class for a cross-validation "
+                f"(in-sample accuracy {in_sample:.1f} %).\n"]
     else:
-        verdict = f"more than {noise}: records of one gear set are not independent examples"
-    out += ["## Split by record against split by gear set\n",
-            f"Five-fold cross-validation of the same model on the training dataset: "
-            f"{100 * by_record:.1f} % when the folds are drawn by record (a gear set's records on "
-            f"both sides of a fold), {100 * by_set:.1f} % when they are drawn by gear set "
-            f"(scikit-learn's `GroupKFold`); in-sample accuracy "
-            f"{100 * np.mean(np.array(model.predict(train.features)) == np.array(train.labels)):.1f} %. "
-            f"The difference is {verdict}.\n"]
+        by_record, by_set, folds = cv
+        spread = 100 * math.sqrt(by_set * (1 - by_set) / max(len(train.labels), 1))
+        noise = f"the folds' sampling noise (+/- {spread:.1f} points)"
+        if abs(by_record - by_set) * 100 < 2 * spread:
+            verdict = (f"within {noise}: these features carry little of a gear set's identity, "
+                       "so the split guards against a leak this feature set does not show")
+        else:
+            verdict = f"more than {noise}: records of one gear set are not independent examples"
+        out += ["## Split by record against split by gear set\n",
+                f"{folds}-fold cross-validation of the same model on the training datasets: "
+                f"{100 * by_record:.1f} % when the folds are drawn by record (a gear set's records "
+                f"on both sides of a fold), {100 * by_set:.1f} % when they are drawn by gear set "
+                f"(scikit-learn's `GroupKFold`); in-sample accuracy {in_sample:.1f} %. "
+                f"The difference is {verdict}.\n"]
     out += ["## What the model leans on\n",
             "Permutation importance on the evaluation records (scikit-learn's "
             "`permutation_importance`, 20 repeats: the accuracy lost when one feature's values "
@@ -503,7 +547,7 @@ def main(argv: list[str] | None = None) -> int:
             table(["feature", "accuracy lost"],
                   [[n, f"{m:+.3f} +/- {s:.3f}"] for n, m, s in
                    ranked[:8]]) + "\n"]
-    out += ["## Where each wins\n", explain(truth, rule, learned, snr or [math.nan] * len(truth),
+    out += ["## Where each wins\n", explain(truth, rule, learned, snr,
                                              [n for n, _, _ in ranked[:3]])
             + "\n"]
     text = "\n".join(out)
@@ -514,14 +558,18 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def cross_validation(train, seed: int) -> tuple[float, float]:
-    """Mean accuracy of five-fold cross-validation by record and by gear set."""
+def cross_validation(train, seed: int) -> tuple[float, float, int] | None:
+    """Mean accuracy of k-fold cross-validation by record and by gear set, and k: five folds,
+    fewer when the training has fewer gear sets or a class fewer records (None below two)."""
     from sklearn.model_selection import GroupKFold, StratifiedKFold
 
     from diagnostics.learned.model import LearnedAttributor
 
     x, y = train.features, np.asarray(train.labels, dtype=object)
     groups = [str(g) for g in train.gear_sets]
+    folds = min(5, len(set(groups)), min(Counter(train.labels).values(), default=0))
+    if folds < 2:
+        return None
 
     def score(splits) -> float:
         right = 0
@@ -530,9 +578,9 @@ def cross_validation(train, seed: int) -> tuple[float, float]:
             right += int(np.sum(np.array(m.predict(x[te]), dtype=object) == y[te]))
         return right / len(y)
 
-    by_record = score(StratifiedKFold(5, shuffle=True, random_state=seed).split(x, y))
-    by_set = score(GroupKFold(5).split(x, y, groups))
-    return by_record, by_set
+    by_record = score(StratifiedKFold(folds, shuffle=True, random_state=seed).split(x, y))
+    by_set = score(GroupKFold(folds).split(x, y, groups))
+    return by_record, by_set, folds
 
 
 def importance(model, features: np.ndarray, truth: list[str], seed: int) -> list[tuple]:
@@ -545,15 +593,6 @@ def importance(model, features: np.ndarray, truth: list[str], seed: int) -> list
     return [(model.feature_names[i], float(result.importances_mean[i]),
              float(result.importances_std[i])) for i in order]
 
-
-def _snr_of(directory: Path, files: tuple[str, ...]) -> list[float]:
-    """Each evaluation record's SNR from the manifest (``snr_db``), when it has that column."""
-    with (directory / "manifest.csv").open(newline="") as fh:
-        rows = {str(directory / r["file"]): r for r in csv.DictReader(fh)}
-    try:
-        return [float(rows[f]["snr_db"]) for f in files]
-    except (KeyError, ValueError):
-        return []
 
 
 if __name__ == "__main__":
