@@ -493,7 +493,7 @@ def main(argv: list[str] | None = None) -> int:
            f"Wall time {time.perf_counter() - t0:.0f} s with {args.workers} workers "
            f"({t_made:.0f} s making the datasets with the generator, {simulated} recordings "
            f"simulated in this run and {failed} failed, the others reused; {t_data - t_made:.0f} s "
-           "diagnosing them, cached features reused).\n",
+           "diagnosing them, features from the cache where it had them).\n",
            f"Accuracy on the evaluation records: rules "
            f"{pct(sum(map(str.__eq__, truth, rule)), len(truth))}, "
            f"learned {pct(sum(map(str.__eq__, truth, learned)), len(truth))}.\n",
