@@ -490,10 +490,12 @@ def main(argv: list[str] | None = None) -> int:
            f"({dict(sorted(Counter(truth).items()))}; {len(evaluation.refused)} refused) from "
            f"{where(eval_paths, eval_dirs)}: {sets_of(evaluation)}. No evaluation gear set is "
            "in the training (checked on the manifests and by the model).\n",
-           f"Wall time {time.perf_counter() - t0:.0f} s with {args.workers} workers "
-           f"({t_made:.0f} s making the datasets with the generator, {simulated} recordings "
-           f"simulated in this run and {failed} failed, the others reused; {t_data - t_made:.0f} s "
-           "diagnosing them, features from the cache where it had them).\n",
+           f"Wall time {time.perf_counter() - t0:.0f} s with {args.workers} workers ("
+           + (f"{t_made:.0f} s making the datasets with the generator, {simulated} recordings "
+              f"simulated in this run and {failed} failed, the others reused; "
+              if args.train is None else "the datasets given; ")
+           + f"{t_data - t_made:.0f} s diagnosing them, features from the cache where it had "
+           "them).\n",
            f"Accuracy on the evaluation records: rules "
            f"{pct(sum(map(str.__eq__, truth, rule)), len(truth))}, "
            f"learned {pct(sum(map(str.__eq__, truth, learned)), len(truth))}.\n",
