@@ -20,6 +20,7 @@ of any clear family rounds to 1, so the ranking falls to the SNR of its stronges
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -109,22 +110,39 @@ def attribute_families(analysis: FamilyAnalysis,
     # No confidence without evidence: a family whose detection left nothing to show is not an
     # attribution (evidence_of gives every detection its lines or its summed power).
     attributions = [a for a in attributions if a.evidence]
-    return AttributionResult(tuple(attributions), tuple(ambiguities), unjudged_members(analysis))
+    return AttributionResult(tuple(attributions), tuple(ambiguities),
+                             unjudged_members(analysis, settings))
 
 
-def unjudged_members(analysis: FamilyAnalysis) -> tuple[tuple[str, str], ...]:
+def unjudged_members(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEFAULT_SETTINGS,
+                     ) -> tuple[tuple[str, str], ...]:
     """Members other than the held one whose run-out this record cannot show as a family.
 
-    Every candidate line ``l H_m + s n H_x/c + k`` within half a resolution bin of the healthy
-    grid ``l H_m + k`` (``H_x/c`` a whole number, e.g. ``Z_r`` a multiple of ``Z_p``, or a
-    fraction closer to a whole order than half a bin of this record) is dropped, so no fitted
-    line can reveal the run-out (the held member is :func:`~diagnostics.attribution.baseline.
+    Every member, when no mesh harmonic is present (:func:`~diagnostics.attribution.families.
+    mesh_present`): no line can carry evidence. Otherwise a member whose every candidate line
+    ``l H_m + s n H_x/c + k`` lies within half a resolution bin of the healthy grid
+    ``l H_m + k`` (``H_x/c`` a whole number, e.g. ``Z_r`` a multiple of ``Z_p``, or a fraction
+    closer to a whole order than half a bin of this record) and is dropped, so no fitted line
+    can reveal the run-out (the held member is :func:`~diagnostics.attribution.baseline.
     judge_held_members`' to report).
     """
     orders = analysis.orders
     out = []
+    weak_mesh = bool(analysis.fit.mesh_present) and not any(analysis.fit.mesh_present.values())
     for m, h in orders.members.items():
-        if m in orders.held or analysis.families[m].judgeable:
+        if m in orders.held:
+            continue
+        if analysis.families[m].judgeable and weak_mesh:
+            # The record showed its machine (the speed stage's check), but no mesh harmonic
+            # stands out enough to carry a family: "healthy" would claim what it cannot see.
+            level = 20.0 * math.log10(settings.harmonic_presence_factor)
+            out.append((m, "no mesh harmonic of this record stands out enough to carry "
+                           "sidebands (its strongest grid line within N orders is under "
+                           f"{level:.1f} dB over its band's median): a run-out's sidebands "
+                           "would lie under the noise; record with less noise or nearer the "
+                           "mesh"))
+            continue
+        if analysis.families[m].judgeable:
             continue
         why = ("is a whole order" if abs(h - round(h)) < 1e-9 else
                f"is within half a resolution bin ({0.5 / analysis.fit.revolutions:.4f} orders) "

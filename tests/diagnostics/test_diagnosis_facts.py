@@ -191,3 +191,16 @@ def test_a_baseline_at_another_speed_is_refused_naming_the_baseline():
     with pytest.raises(InputError, match=r"\+10.0 %") as err:
         diagnose(rec, gear_context(rec, tables), base, gear_context(base, base_tables))
     assert err.value.where == "base.csv"
+
+
+def test_a_record_whose_mesh_is_too_weak_to_carry_sidebands_judges_no_member():
+    """At -22 dB broadband SNR the 80/30/140 mesh lines still stand 20 dB over the off-grid
+    floor (the machine is there: no refusal) but under 29.5 dB over their band's median, where
+    a family could be read: a planet run-out of 30 % AM goes unseen, and the report must say
+    that no member could be judged rather than a bare healthy."""
+    rec, tables = independent_record(snr_db=-22.0, fault="planet:2", am=0.3)
+    report = diagnose(rec, gear_context(rec, tables)).report
+    assert report.attributions == ()
+    assert {u.member for u in report.unjudged} == {"sun", "ring", "planet"}
+    assert any("no mesh harmonic" in u.reason for u in report.unjudged)
+    assert report.healthy_qualification is not None
