@@ -295,9 +295,9 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
         # Too short a record is refused as such before its mesh lines are looked for: one or two
         # revolutions cannot resolve them, and a "no mesh line" message would blame the facts.
         length_warnings = check_record_length(tracked, orders, recording.source, settings)
-        check_machine(tracked, context.gearset, recording.source, settings, recording)
-        warnings = [*tracked.warnings, *length_warnings]
         known = machine_lines(tracked, context)
+        check_machine(tracked, context.gearset, recording.source, settings, recording, known)
+        warnings = [*tracked.warnings, *length_warnings]
         analysis = family_evidence(tracked.signal, orders, settings, known)
         found = attribute(analysis, tracked, context, settings)
     base_tracked, base_analysis = None, None
@@ -308,7 +308,7 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
             base_tracked = analyse_record(baseline, base_context, settings)
             try:
                 check_machine(base_tracked, base_context.gearset, baseline.source, settings,
-                              baseline)
+                              baseline, machine_lines(base_tracked, base_context))
             except InsufficientDataError as exc:
                 raise InputError(f"the baseline does not show the record's gearbox: "
                                  f"{exc.reason}; a baseline must be a healthy record of the "
@@ -607,7 +607,8 @@ def clipping_warning(x: np.ndarray, settings: DiagnosisSettings = DEFAULT_SETTIN
 
 def check_machine(tracked: TrackedRecord, gearset: GearSet, source: str | None,
                   settings: DiagnosisSettings = DEFAULT_SETTINGS,
-                  recording: Recording | None = None) -> MeshLineCheck:
+                  recording: Recording | None = None,
+                  known: tuple[KnownLine, ...] = ()) -> MeshLineCheck:
     """Stage 2b: the record shows the declared set's mesh lines, or no fault is attributed.
 
     (:func:`~diagnostics.orders.mesh_lines.check_mesh_lines`: the lines ``l H_m + k`` the
@@ -624,7 +625,7 @@ def check_machine(tracked: TrackedRecord, gearset: GearSet, source: str | None,
         ``speed_hint_fraction`` of the one used at which the declared set's pattern of mesh
         lines is on the record's lines, if there is one (``recording`` given).
     """
-    check = check_mesh_lines(tracked.signal, gearset, settings)
+    check = check_mesh_lines(tracked.signal, gearset, settings, known)
     if check.passed:
         return check
     speed = tracked.mean_speed_hz

@@ -33,11 +33,13 @@ References
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from diagnostics.kinematics import GearSet
+from diagnostics.known_lines import KnownLine
 from diagnostics.orders.order_tracking import AngleSignal
 from diagnostics.orders.tachometer import ShaftAngle
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
@@ -178,7 +180,8 @@ def _other_shaft_orders(gearset: GearSet) -> list[tuple[float, int]]:
 
 
 def check_mesh_lines(signal: AngleSignal, gearset: GearSet,
-                     settings: DiagnosisSettings = DEFAULT_SETTINGS) -> MeshLineCheck:
+                     settings: DiagnosisSettings = DEFAULT_SETTINGS,
+                     known: Sequence[KnownLine] = ()) -> MeshLineCheck:
     """Read the declared set's mesh lines on an order-tracked record.
 
     Each expected line (:func:`expected_mesh_lines`, harmonics ``l = 1 ..
@@ -189,7 +192,9 @@ def check_mesh_lines(signal: AngleSignal, gearset: GearSet,
     that floor and the spectrum peaks on its order (its power at the bin exceeds that a quarter
     of a bin to either side: a line of another frequency leaks into a bin but peaks beside
     it). Orders on which a harmonic of another turning shaft falls (within half a bin) are not
-    read: a shaft line is not a mesh line.
+    read: a shaft line is not a mesh line; nor are those a declared known line of the rest of
+    the machine explains (``known``, :mod:`diagnostics.known_lines`: another stage's mesh on
+    this set's order is not this set's mesh).
 
     Returns
     -------
@@ -227,7 +232,8 @@ def check_mesh_lines(signal: AngleSignal, gearset: GearSet,
             expected_first = tuple(sorted(e.order for e in lines))
             strongest = _strongest_peaks(power, band, r, floor, settings.mesh_report_peaks)
         for e in lines:
-            if any(_near_harmonic(e.order, q, below, r) for q, below in shafts):
+            if any(_near_harmonic(e.order, q, below, r) for q, below in shafts) or \
+                    any(k.explains(e.order, 0.5 / r) for k in known):
                 continue
             b = int(round(e.order * r))
             snr = 10.0 * math.log10(max(power[b], 1e-300) / floor) if floor > 0 else math.inf

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from diagnostics.diagnosis import diagnose, gear_context
-from diagnostics.errors import InputError
+from diagnostics.errors import InputError, InsufficientDataError
 from diagnostics.kinematics import GearSet
 from diagnostics.known_lines import MachineDescription, known_lines, shaft_speeds
 from diagnostics.recordings.recording import Recording
@@ -167,3 +167,33 @@ def test_the_plot_marks_every_known_line_in_its_window() -> None:
     marks = [c for c in fig.axes[0].collections if c.get_gid() == "known-lines"]
     assert len(marks) == 1
     assert marks[0].get_segments()[0][0][0] == pytest.approx(PLANET_LINE_ORDER, abs=1e-5)
+
+
+def _another_stage_only() -> tuple[Recording, dict]:
+    """A record with the 80/30/140 set's tachometer but, for vibration, only noise and one strong
+    line at carrier order 140: the mesh of a 140-tooth pinion on the carrier shaft, not the
+    planetary set's (whose planet-pass lines 136 and 144 are absent)."""
+    rec, tables = independent_record(revs=40.0, seed=5)
+    carrier_hz = 400.0 / 140.0
+    t = np.arange(rec.acceleration_m_s2.size) / rec.sample_rate_hz
+    noise = np.random.default_rng(5).normal(0.0, 0.01, t.size)
+    x = noise + np.cos(2 * math.pi * 140.0 * carrier_hz * t)
+    return dataclasses.replace(rec, acceleration_m_s2=x), tables
+
+
+def test_one_undeclared_strong_line_on_the_mesh_order_passes_for_the_mesh() -> None:
+    """The control of the next test: a 60 dB line on the expected mesh order is read as the set's
+    mesh (one line 40 dB over the floor suffices when the planet-pass lines are weak)."""
+    rec, tables = _another_stage_only()
+    diagnose(rec, gear_context(rec, tables))
+
+
+def test_another_stage_s_mesh_on_the_mesh_order_is_not_taken_for_the_set_s_mesh() -> None:
+    """Declared, the pinion's mesh explains the line at 140: it is not read as evidence that the
+    planetary set is there, and the record, which shows none of the set's own lines, is
+    refused."""
+    rec, tables = _another_stage_only()
+    tables = {**tables, "stages": [{"kind": "parallel", "name": "pinion", "place": "output",
+                                    "inner_teeth": 140, "outer_teeth": 31}]}
+    with pytest.raises(InsufficientDataError, match="no mesh line"):
+        diagnose(rec, gear_context(rec, tables))
