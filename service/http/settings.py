@@ -54,6 +54,9 @@ class ServiceSettings(BaseModel):
         Largest request body in MB (2**20 bytes), enforced while the body is read.
     request_timeout_s : float
         Longest a worker may spend on one request (s), queueing not counted.
+    upload_idle_timeout_s : float
+        Longest wait for the next part of a request body (s): a stalled upload holds a place
+        in the service, so it is refused with 408 after this.
     workers : int
         Worker processes of the pool.
     queue_limit : int
@@ -78,6 +81,7 @@ class ServiceSettings(BaseModel):
     api_keys: tuple[str, ...] = ()
     max_upload_mb: float = Field(default=64.0, gt=0.0)
     request_timeout_s: float = Field(default=60.0, gt=0.0)
+    upload_idle_timeout_s: float = Field(default=30.0, gt=0.0)
     workers: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1, le=256)
     queue_limit: int = Field(default=32, ge=0)
     spool_dir: Path | None = None
@@ -130,6 +134,7 @@ class ServiceSettings(BaseModel):
 _NUMERIC = (
     ("max_upload_mb", "SIDEBANDS_MAX_UPLOAD_MB", float),
     ("request_timeout_s", "SIDEBANDS_REQUEST_TIMEOUT_S", float),
+    ("upload_idle_timeout_s", "SIDEBANDS_UPLOAD_IDLE_TIMEOUT_S", float),
     ("workers", "SIDEBANDS_WORKERS", int),
     ("queue_limit", "SIDEBANDS_QUEUE_LIMIT", int),
     ("max_simulation_s", "SIDEBANDS_MAX_SIMULATION_S", float),

@@ -20,6 +20,7 @@ import asyncio
 import json
 import shutil
 import tempfile
+from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
@@ -176,8 +177,33 @@ class Form:
     fields: dict[str, str] = field(default_factory=dict)
 
 
+async def body_chunks(request: Request, idle_timeout_s: float) -> AsyncIterator[bytes]:
+    """The request body as it arrives, refused when ``idle_timeout_s`` pass without a byte.
+
+    A request holds its place in the service (:meth:`~service.http.pool.WorkerPool.admission`)
+    while its body is read, so a client that stops sending (a stalled network, a slow-loris
+    attack) must not hold it for ever: uvicorn times out idle keep-alive connections, not a body
+    that stops half-way.
+
+    Raises
+    ------
+    FormError
+        408 after ``idle_timeout_s`` without data.
+    """
+    stream = request.stream().__aiter__()
+    while True:
+        try:
+            chunk = await asyncio.wait_for(stream.__anext__(), idle_timeout_s)
+        except StopAsyncIteration:
+            return
+        except TimeoutError:
+            raise FormError(408, f"no part of the body arrived for {idle_timeout_s:g} s; send "
+                                 "the whole request without pausing") from None
+        yield chunk
+
+
 async def read_form(request: Request, directory: Path, *, file_fields: tuple[str, ...],
-                    text_fields: tuple[str, ...]) -> Form:
+                    text_fields: tuple[str, ...], idle_timeout_s: float = 30.0) -> Form:
     """Stream a ``multipart/form-data`` body into ``directory`` as it arrives.
 
     Parameters
@@ -188,12 +214,15 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
     file_fields, text_fields : tuple of str
         The fields the route takes; any other is refused, so a misspelt field is not silently
         ignored.
+    idle_timeout_s : float
+        Longest wait for the next part of the body (:func:`body_chunks`).
 
     Raises
     ------
     FormError
         400: not multipart, no boundary, a malformed or truncated body, a part without a name,
-        an unknown or repeated field. 422: a text field that is not UTF-8 or too long.
+        an unknown or repeated field. 408: the body stalled. 422: a text field that is not
+        UTF-8 or too long.
     BodyTooLarge
         From the body limit, as soon as the body crosses it.
     """
@@ -279,7 +308,7 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
         "on_headers_finished": on_headers_finished, "on_part_data": on_part_data,
         "on_part_end": on_part_end, "on_end": on_end})
     try:
-        async for chunk in request.stream():
+        async for chunk in body_chunks(request, idle_timeout_s):
             if chunk:
                 parser.write(chunk)
                 await _flush(state.writes)

@@ -11,7 +11,7 @@ from starlette.requests import ClientDisconnect
 
 from diagnostics.errors import InputError
 from service.http.schemas import ErrorResponse
-from service.http.uploads import MAX_TEXT_FIELD_BYTES, FormError
+from service.http.uploads import MAX_TEXT_FIELD_BYTES, FormError, body_chunks
 
 _WHY = {
     400: "Malformed request: not the body type the route takes, a broken multipart or JSON "
@@ -79,7 +79,8 @@ async def read_scenario_body(request: Request) -> dict[str, Any]:
     """
     chunks = bytearray()
     try:
-        async for chunk in request.stream():
+        async for chunk in body_chunks(request,
+                                       request.app.state.settings.upload_idle_timeout_s):
             chunks += chunk
             if len(chunks) > MAX_TEXT_FIELD_BYTES:
                 raise FormError(413, f"a scenario is a few kB; this body is over "

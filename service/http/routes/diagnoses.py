@@ -59,7 +59,8 @@ async def create_diagnosis(
         directory = request_spool(request.app.state.spool_root)
         try:
             form = await read_form(request, directory, file_fields=FILE_FIELDS,
-                                   text_fields=TEXT_FIELDS)
+                                   text_fields=TEXT_FIELDS,
+                                   idle_timeout_s=request.app.state.settings.upload_idle_timeout_s)
             arguments = _job_arguments(form, include_spectrum=include == "spectrum")
             try:
                 body = await pool.run(jobs.diagnose_job, **arguments)

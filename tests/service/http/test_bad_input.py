@@ -23,7 +23,9 @@ from tests.service.http.conftest import (
     MAX_UPLOAD_MB,
     Recorded,
     Server,
+    running_server,
     scenario_data,
+    wait_until_ok,
 )
 
 GEARSET_FIELD = json.dumps(GEARSETS["paper"])  # a copy: tests change theirs freely
@@ -257,3 +259,28 @@ def test_missing_or_wrong_api_key_is_refused_401(server: Server,
     r = httpx.post(f"{server.url}/v1/modes", headers=headers, json=GEARSETS["paper"])
     assert r.status_code == 401
     assert httpx.get(f"{server.url}/v1/health").status_code == 200
+
+
+@pytest.fixture(scope="module")
+def impatient_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    """One worker, no queue and a 1 s body idle limit: one stalled upload would hold the only
+    place in the service."""
+    with running_server(tmp_path_factory.mktemp("impatient"), SIDEBANDS_WORKERS="1",
+                        SIDEBANDS_QUEUE_LIMIT="0", SIDEBANDS_UPLOAD_IDLE_TIMEOUT_S="1",
+                        SIDEBANDS_WARMUP="0") as s:
+        wait_until_ok(s)
+        yield s
+
+
+def test_a_stalled_upload_is_refused_408_and_frees_its_place(impatient_server: Server) -> None:
+    """A client that announces 1000 bytes and sends 10 (a stalled network, a slow-loris attack)
+    holds a place while its body is awaited: after the idle limit it is answered 408, naming the
+    setting's figure, and the next upload gets the place (its own answer, not 503)."""
+    head = ("POST /v1/diagnoses HTTP/1.1\r\nHost: x\r\n"
+            "Content-Type: multipart/form-data; boundary=B\r\nContent-Length: 1000\r\n\r\n")
+    answer, seconds = _raw_request(impatient_server, head, b"--B\r\nContent")
+    assert answer.startswith(b"HTTP/1.1 408 ") and 0.9 < seconds < 10
+    assert b"no part of the body arrived for 1 s" in answer
+    with httpx.Client(base_url=impatient_server.url, timeout=30) as c:
+        r = c.post("/v1/diagnoses", files={"file": ("empty.csv", b"")})
+    assert r.status_code == 422

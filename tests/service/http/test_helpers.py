@@ -27,17 +27,18 @@ def test_settings_read_every_variable() -> None:
         "SIDEBANDS_QUEUE_LIMIT": "0", "SIDEBANDS_SPOOL_DIR": "/tmp/spool",
         "SIDEBANDS_MAX_SIMULATION_S": "5", "SIDEBANDS_MAX_SIMULATION_SAMPLES": "1000",
         "SIDEBANDS_MAX_SIMULATION_STEPS": "99", "SIDEBANDS_WORKER_NICE": "0",
-        "SIDEBANDS_WARMUP": "0"})
+        "SIDEBANDS_WARMUP": "0", "SIDEBANDS_UPLOAD_IDLE_TIMEOUT_S": "2.5"})
     assert s.api_keys == ("alpha", "beta") and s.max_upload_bytes == MB // 2
     assert (s.request_timeout_s, s.workers, s.queue_limit) == (7.5, 3, 0)
     assert str(s.spool_dir) == "/tmp/spool" and s.max_simulation_s == 5
     assert (s.max_simulation_samples, s.max_simulation_steps, s.worker_nice) == (1000, 99, 0)
-    assert not s.warmup
+    assert not s.warmup and s.upload_idle_timeout_s == 2.5
 
 
 @pytest.mark.parametrize(("variable", "value"), [
     ("SIDEBANDS_WORKERS", "two"), ("SIDEBANDS_WORKERS", "0"), ("SIDEBANDS_MAX_UPLOAD_MB", "-1"),
-    ("SIDEBANDS_REQUEST_TIMEOUT_S", "inf"), ("SIDEBANDS_WARMUP", "maybe")])
+    ("SIDEBANDS_REQUEST_TIMEOUT_S", "inf"), ("SIDEBANDS_WARMUP", "maybe"),
+    ("SIDEBANDS_UPLOAD_IDLE_TIMEOUT_S", "0")])
 def test_a_bad_variable_is_named_with_its_value(variable: str, value: str) -> None:
     with pytest.raises(InputError) as caught:
         ServiceSettings.from_env({variable: value})
