@@ -52,30 +52,34 @@ Place = Literal["input", "output"]
 LineSource = Literal["shaft", "stage mesh", "line frequency", "bearing"]
 
 
-class ParallelStage(BaseModel):
-    """A parallel-axis stage: ``inner_teeth`` on the shaft nearer the planetary set."""
+Teeth = Annotated[int, Field(ge=1, le=1000)]
+
+
+class _StageBase(BaseModel):
+    """Where a further stage sits in the speed chain (module docstring)."""
 
     model_config = _STRICT
 
-    kind: Literal["parallel"]
     #: Names the stage's outer shaft (for ``[[known_lines.bearings]] shaft`` and the labels).
     name: Annotated[str, Field(min_length=1)]
     place: Place
-    inner_teeth: Annotated[int, Field(ge=1, le=1000)]
-    outer_teeth: Annotated[int, Field(ge=1, le=1000)]
 
 
-class PlanetaryStage(BaseModel):
+class ParallelStage(_StageBase):
+    """A parallel-axis stage: ``inner_teeth`` on the shaft nearer the planetary set."""
+
+    kind: Literal["parallel"]
+    inner_teeth: Teeth
+    outer_teeth: Teeth
+
+
+class PlanetaryStage(_StageBase):
     """A further simple planetary stage: ``inner`` on the shaft nearer the diagnosed set."""
 
-    model_config = _STRICT
-
     kind: Literal["planetary"]
-    name: Annotated[str, Field(min_length=1)]
-    place: Place
-    sun_teeth: Annotated[int, Field(ge=1, le=1000)]
-    planet_teeth: Annotated[int, Field(ge=1, le=1000)]
-    ring_teeth: Annotated[int, Field(ge=1, le=1000)]
+    sun_teeth: Teeth
+    planet_teeth: Teeth
+    ring_teeth: Teeth
     n_planets: Annotated[int, Field(ge=1, le=24)]
     fixed: StageMember
     inner: StageMember
