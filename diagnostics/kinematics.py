@@ -258,10 +258,11 @@ class GearSet(BaseModel):
             ``{"sun", "ring", "carrier", "planet"}`` -> speed / input speed, signed (positive in
             the carrier's direction, or the input's when the carrier is held).
         """
-        return {k: float(v) for k, v in self._exact_speed_ratios().items()}
+        return {k: float(v) for k, v in self.exact_speed_ratios().items()}
 
-    def _exact_speed_ratios(self) -> dict[str, Fraction]:
-        # Exact rationals, so that H_m = Z_r comes out as 140 and not 139.99999999999997.
+    def exact_speed_ratios(self) -> dict[str, Fraction]:
+        """:meth:`speed_ratios` as exact rationals (so that ``H_m = Z_r`` comes out as 140 and not
+        139.99999999999997, and orders built on them stay exact)."""
         zs, zr, zp = self.sun_teeth, self.ring_teeth, self.planet_teeth
         if self.fixed == "ring":
             sun, ring = Fraction(1), Fraction(0)
@@ -278,7 +279,7 @@ class GearSet(BaseModel):
 
     def mesh_order_of_input(self) -> float:
         """Mesh frequency per input rotation: ``f_m / f_in``."""
-        r = self._exact_speed_ratios()
+        r = self.exact_speed_ratios()
         return float(self.sun_teeth * abs(r["sun"] - r["carrier"]))
 
     def relative_rotation_signs(self) -> dict[str, int]:
@@ -306,7 +307,7 @@ class GearSet(BaseModel):
         With the ring fixed, ``H_m = Z_r``, ``H_s/c = Z_r/Z_s``, ``H_r/c = 1``, ``H_p/c = Z_r/Z_p``
         (Section 3 of [1]). Carrier orders are undefined when the carrier is held.
         """
-        r = self._exact_speed_ratios()
+        r = self.exact_speed_ratios()
         if reference == "carrier":
             if self.fixed == "carrier":
                 raise InputError("carrier orders are undefined when the carrier is held; "

@@ -204,7 +204,7 @@ def shaft_speeds(machine: MachineDescription, gearset: GearSet) -> dict[str, Fra
     The set's turning members by name and as ``"input"``/``"output"``, and each stage's outer
     shaft by the stage's name (module docstring: the speed chain).
     """
-    ratios = gearset._exact_speed_ratios()
+    ratios = gearset.exact_speed_ratios()
     output = "carrier" if gearset.fixed != "carrier" else "ring"
     speeds = {m: abs(ratios[m]) for m in ("sun", "ring", "carrier") if m != gearset.fixed}
     speeds["input"] = abs(ratios[gearset.input_member])
