@@ -286,6 +286,27 @@ def test_baseline_file_judges_the_held_ring(page, recordings: dict[str, Recorded
     assert "baseline-change" in row.inner_text()
 
 
+def test_a_declared_known_line_is_noted_as_no_evidence(page, server: Server,
+                                                      recordings: dict[str, Recorded]) -> None:
+    """A line the gear-set file declares as the machine's own (here a bearing order of the
+    carrier shaft placed on the planet-2 family's strongest line) is taken out of the evidence:
+    the page's notes name it, say it is not evidence and which candidate it explains."""
+    record = recordings["planet2"]
+    plain = api_answer(server, record.mcap).json()
+    strongest = plain["attributions"][0]["evidence"][0]["order"]
+    gearset = {**record.gearset, "known_lines": {"bearings": [
+        {"name": "cage", "shaft": "carrier", "order": strongest, "harmonics": 1}]}}
+    page.set_input_files("#file", str(record.csv))
+    page.fill("#gearset", json.dumps(gearset, indent=2))
+    page.fill("#api-key", API_KEYS[0])
+    page.click("#submit")
+    wait_for_report(page)
+    note = page.locator("#notes li.known-line")
+    assert note.count() == 1
+    text = note.inner_text()
+    assert "Known line: cage" in text and "not evidence" in text and "planet: H_m" in text
+
+
 # -- errors in words --------------------------------------------------------------------------
 
 def test_mat_file_with_its_channel_chosen_in_the_file_options(
