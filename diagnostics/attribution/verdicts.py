@@ -128,7 +128,9 @@ def unjudged_members(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEF
     """
     orders = analysis.orders
     out = []
-    weak_mesh = bool(analysis.fit.mesh_present) and not any(analysis.fit.mesh_present.values())
+    # A fit-less analysis (families given directly) says nothing about the mesh.
+    present = analysis.fit.mesh_present if analysis.fit is not None else {}
+    weak_mesh = bool(present) and not any(present.values())
     for m, h in orders.members.items():
         if m in orders.held:
             continue
