@@ -415,13 +415,21 @@ def read_mcap(source: Source, *, name: str | None = None, topic: str | None = No
         The messages are the same for every kind of source; only their ``where`` differs.
     """
     where = describe(source, name)
+    with _mcap_stream(source, axis, where) as fh:
+        return _read_open(fh, topic, axis, where)
+
+
+@contextlib.contextmanager
+def _mcap_stream(source: Source, axis: str | None, where: str) -> Iterator[BinaryIO]:
+    """The checked axis, then the source opened and its MCAP magic checked, for the whole and
+    the piecewise reader; an OS error while it is read is a :class:`RecordingError` of ``where``."""
     if axis is not None and axis not in AXES:
         raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {quoted(axis)})", where,
                              supply="axis")
     try:
         with _opened(source, where) as fh:
             _check_magic(fh, where)
-            return _read_open(fh, topic, axis, where)
+            yield fh
     except OSError as exc:
         raise io_error(exc, where, "read") from None
 
@@ -875,15 +883,8 @@ def iter_mcap_segments(source: Source, max_samples: int, *, name: str | None = N
     per message), are read whole and then cut.
     """
     where = describe(source, name)
-    if axis is not None and axis not in AXES:
-        raise RecordingError(f"axis must be 'x', 'y' or 'z' (given {quoted(axis)})", where,
-                             supply="axis")
-    try:
-        with _opened(source, where) as fh:
-            _check_magic(fh, where)
-            yield from _segments_open(fh, max_samples, topic, axis, where)
-    except OSError as exc:
-        raise io_error(exc, where, "read") from None
+    with _mcap_stream(source, axis, where) as fh:
+        yield from _segments_open(fh, max_samples, topic, axis, where)
 
 
 def _segments_open(fh: BinaryIO, max_samples: int, topic: str | None, axis: str | None,
