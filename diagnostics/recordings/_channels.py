@@ -379,15 +379,19 @@ def build(where: str, fmt: str, rate: float | None, channels: Mapping[str, np.nd
     sizes = {name: int(np.size(values)) for name, values in channels.items()}
     choice = choose_channels(where, rate, sizes, options, what=what)
     return piece_of_choice(where, fmt, choice, channels[choice.accel],
-                  None if choice.tach is None else channels[choice.tach], 0, what=what,
-                  label=label, row_offset=row_offset, start_time_s=start_time_s)
+                           None if choice.tach is None else channels[choice.tach], 0, what=what,
+                           label=label, row_offset=row_offset, start_time_s=start_time_s)
 
 
 def build_pieces(where: str, fmt: str, rate: float | None, sizes: Mapping[str, int],
                  load: Callable[[str, int, int], np.ndarray], options: ReadOptions,
                  max_samples: int, *, what: str, label: str | None = None,
-                 start_time_s: float = 0.0) -> Iterator[Recording]:
+                 start_time_s: float = 0.0,
+                 length_only: bool = False) -> Iterator[Recording | tuple[int, float]]:
     """The record of the chosen channels as consecutive pieces, each loaded when reached.
+
+    With ``length_only`` the one item is (samples, rate) of the chosen channels: nothing is
+    loaded.
 
     Parameters
     ----------
@@ -403,15 +407,19 @@ def build_pieces(where: str, fmt: str, rate: float | None, sizes: Mapping[str, i
         piece, the sample index counted from the start of the record).
     """
     choice = choose_channels(where, rate, sizes, options, what=what)
+    if length_only:
+        yield choice.n_samples, choice.rate
+        return
     for first, stop in piece_bounds(choice.n_samples, max_samples):
         tach = None if choice.tach is None else load(choice.tach, first, stop)
         yield piece_of_choice(where, fmt, choice, load(choice.accel, first, stop), tach, first,
-                     what=what, label=label, row_offset=None, start_time_s=start_time_s)
+                              what=what, label=label, row_offset=None,
+                              start_time_s=start_time_s)
 
 
 def piece_of_choice(where: str, fmt: str, choice: Choice, accel_values: np.ndarray,
-           tach_values: np.ndarray | None, first: int, *, what: str, label: str | None,
-           row_offset: int | None, start_time_s: float) -> Recording:
+                    tach_values: np.ndarray | None, first: int, *, what: str, label: str | None,
+                    row_offset: int | None, start_time_s: float) -> Recording:
     """The record (or the piece from sample ``first``) of the chosen channels' samples."""
     accel = finite_samples(accel_values, choice.accel, where, row_offset=row_offset,
                            what=what, first=first) * choice.factor

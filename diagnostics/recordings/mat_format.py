@@ -26,7 +26,6 @@ from diagnostics.recordings._channels import (
     build,
     build_pieces,
     choose,
-    choose_channels,
     library_error,
     quoted,
 )
@@ -181,12 +180,8 @@ def iter_mat_segments(source: Source, max_samples: int, *, name: str | None = No
             except Exception as exc:  # noqa: BLE001
                 raise library_error(exc, where, "MATLAB v7.3 (HDF5)") from None
 
-        if length_only:
-            choice = choose_channels(where, rate, vectors, options, what="variable")
-            yield choice.n_samples, choice.rate
-            return
         yield from build_pieces(where, "mat", rate, vectors, load, options, max_samples,
-                                what="variable")
+                                what="variable", length_only=length_only)
 
 
 def _chosen_names(vectors: dict[str, int], options: ReadOptions, where: str) -> list[str]:

@@ -24,7 +24,6 @@ from diagnostics.recordings._channels import (
     build,
     build_pieces,
     choose,
-    choose_channels,
     library_error,
     quoted,
 )
@@ -159,12 +158,8 @@ def iter_tdms_segments(source: Source, max_samples: int, *, name: str | None = N
                                      f"{first}..{stop - 1}", where)
             return data
 
-        if length_only:
-            choice = choose_channels(where, rate, sizes, options, what="channel")
-            yield choice.n_samples, choice.rate
-            return
         yield from build_pieces(where, "tdms", rate, sizes, load, options, max_samples,
-                                what="channel")
+                                what="channel", length_only=length_only)
 
 
 class _Collect(logging.Handler):

@@ -20,7 +20,6 @@ from diagnostics.recordings._channels import (
     as_file,
     build,
     build_pieces,
-    choose_channels,
     library_error,
     quoted,
 )
@@ -137,9 +136,5 @@ def iter_wav_segments(source: Source, max_samples: int, *, name: str | None = No
         return frames[first, stop][:, int(channel)]
 
     sizes = {str(i): n_frames for i in range(n_channels)}
-    if length_only:
-        choice = choose_channels(where, rate, sizes, options, what="channel")
-        yield choice.n_samples, choice.rate
-        return
     yield from build_pieces(where, "wav", rate, sizes, load, options, max_samples,
-                            what="channel")
+                            what="channel", length_only=length_only)
