@@ -57,10 +57,7 @@ def read_wav(source: Source, *, name: str | None = None,
     where = describe(source, name)
     label = None if is_path(source) else where
     fh = as_file(source, where)
-    head = head_of(fh, where)
-    if not is_wav(head):
-        raise RecordingError(f"not a WAV file: it starts with {quoted(head[:12])}, not "
-                             "RIFF....WAVE", where)
+    _check_magic(head_of(fh, where), where)
     try:
         with warnings.catch_warnings():
             # A file cut short is refused below by its length, not left to a warning.
@@ -105,10 +102,7 @@ def iter_wav_segments(source: Source, max_samples: int, *, name: str | None = No
     if not is_path(source):
         yield from sliced(read_wav(source, name=name, options=options), max_samples)
         return
-    head = head_of(source, where)
-    if not is_wav(head):
-        raise RecordingError(f"not a WAV file: it starts with {quoted(head[:12])}, not "
-                             "RIFF....WAVE", where)
+    _check_magic(head_of(source, where), where)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("error", wavfile.WavFileWarning)
@@ -138,3 +132,10 @@ def iter_wav_segments(source: Source, max_samples: int, *, name: str | None = No
     sizes = {str(i): n_frames for i in range(n_channels)}
     yield from build_pieces(where, "wav", rate, sizes, load, options, max_samples,
                             what="channel", length_only=length_only)
+
+
+def _check_magic(head: bytes, where: str) -> None:
+    """Refuse a file that does not start as a RIFF WAVE file does."""
+    if not is_wav(head):
+        raise RecordingError(f"not a WAV file: it starts with {quoted(head[:12])}, not "
+                             "RIFF....WAVE", where)
