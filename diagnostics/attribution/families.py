@@ -388,8 +388,7 @@ def family_evidence(signal: AngleSignal, orders: MemberOrders,
                                        len(cands), settings, known)
                 for member, lines in cands.items()}
     return FamilyAnalysis(families, fit, orders,
-                          _known_readings(known, families, bands, fit, orders, span, res,
-                                          settings))
+                          _known_readings(known, families, bands, fit, orders, span, settings))
 
 
 def _fitted_known(known: Sequence[KnownLine], band: tuple[float, float], orders: MemberOrders,
@@ -410,15 +409,14 @@ def _explained_by(order: float, known: Sequence[KnownLine], tolerance: float) ->
 
 def _known_readings(known: Sequence[KnownLine], families: Mapping[str, FamilyEvidence],
                     bands: dict[int, _Band], fit: SpectrumFit, orders: MemberOrders,
-                    span: float, res: float, settings: DiagnosisSettings,
-                    ) -> tuple[KnownLineReading, ...]:
-    """Each known line inside an analysed band, with its fit and what it explains."""
+                    span: float, settings: DiagnosisSettings) -> tuple[KnownLineReading, ...]:
+    """Each known line whose order interval reaches an analysed band, with its fit and what it
+    explains."""
     floor = settings.dynamic_range * fit.mesh_amplitude
     out = []
     for line in known:
         ell = min(bands, key=lambda h: abs(line.order - h * orders.mesh))
-        if abs(line.order - ell * orders.mesh) > span and not (
-                line.order_lo - span <= ell * orders.mesh <= line.order_hi + span):
+        if line.order_hi < ell * orders.mesh - span or line.order_lo > ell * orders.mesh + span:
             continue
         band = bands[ell]
         amplitude = snr = None
