@@ -306,9 +306,10 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
         check_same_gearbox(context, base_context, baseline.source)
         with _naming(baseline.source):
             base_tracked = analyse_record(baseline, base_context, settings)
+            base_known = machine_lines(base_tracked, base_context)
             try:
                 check_machine(base_tracked, base_context.gearset, baseline.source, settings,
-                              baseline, machine_lines(base_tracked, base_context))
+                              baseline, base_known)
             except InsufficientDataError as exc:
                 raise InputError(f"the baseline does not show the record's gearbox: "
                                  f"{exc.reason}; a baseline must be a healthy record of the "
@@ -317,7 +318,7 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
             check_same_speed(tracked, base_tracked, settings, baseline.source)
             if orders.held:
                 base_analysis = family_evidence(base_tracked.signal, orders, settings,
-                                                machine_lines(base_tracked, base_context))
+                                                base_known)
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
     use_phase = base_tracked is not None and context.tachometer_locates_planets and \
         (baseline_context or context).tachometer_locates_planets and \
