@@ -134,17 +134,16 @@ def unjudged_members(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEF
     for m, h in orders.members.items():
         if m in orders.held:
             continue
-        if analysis.families[m].judgeable and weak_mesh:
-            # The record showed its machine (the speed stage's check), but no mesh harmonic
-            # stands out enough to carry a family: "healthy" would claim what it cannot see.
-            level = 20.0 * math.log10(settings.harmonic_presence_factor)
-            out.append((m, "no mesh harmonic of this record stands out enough to carry "
-                           "sidebands (its strongest grid line within N orders is under "
-                           f"{level:.1f} dB over its band's median): a run-out's sidebands "
-                           "would lie under the noise; record with less noise or nearer the "
-                           "mesh"))
-            continue
         if analysis.families[m].judgeable:
+            if weak_mesh:
+                # The record showed its machine (the speed stage's check), but no mesh harmonic
+                # stands out enough to carry a family: "healthy" would claim what it cannot see.
+                level = 20.0 * math.log10(settings.harmonic_presence_factor)
+                out.append((m, "no mesh harmonic of this record stands out enough to carry "
+                               "sidebands (its strongest grid line within N orders is under "
+                               f"{level:.1f} dB over its band's median): a run-out's sidebands "
+                               "would lie under the noise; record with less noise or nearer "
+                               "the mesh"))
             continue
         why = ("is a whole order" if abs(h - round(h)) < 1e-9 else
                f"is within half a resolution bin ({0.5 / analysis.fit.revolutions:.4f} orders) "
