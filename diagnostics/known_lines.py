@@ -36,6 +36,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Annotated, Literal
@@ -43,7 +44,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from diagnostics.errors import InputError
-from diagnostics.kinematics import GearSet
+from diagnostics.kinematics import GearSet, shaft_member
 
 _STRICT = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
 
@@ -71,6 +72,12 @@ class ParallelStage(_StageBase):
     kind: Literal["parallel"]
     inner_teeth: Teeth
     outer_teeth: Teeth
+
+    def speeds(self, inner_speed: Fraction) -> tuple[Fraction, Fraction, Fraction]:
+        """Outer shaft speed, mesh frequency and carrier speed (none: 0) for an inner shaft
+        speed (same unit): ``f_inner Z_inner / Z_outer`` and ``f_inner Z_inner``."""
+        return (inner_speed * self.inner_teeth / self.outer_teeth,
+                inner_speed * self.inner_teeth, Fraction(0))
 
 
 class PlanetaryStage(_StageBase):
@@ -205,19 +212,24 @@ def shaft_speeds(machine: MachineDescription, gearset: GearSet) -> dict[str, Fra
     shaft by the stage's name (module docstring: the speed chain).
     """
     ratios = gearset.exact_speed_ratios()
-    output = "carrier" if gearset.fixed != "carrier" else "ring"
     speeds = {m: abs(ratios[m]) for m in ("sun", "ring", "carrier") if m != gearset.fixed}
-    speeds["input"] = abs(ratios[gearset.input_member])
-    speeds["output"] = abs(ratios[output])
     for side in ("input", "output"):
-        inner = speeds[side]
-        for stage in (s for s in machine.stages if s.place == side):
-            if isinstance(stage, ParallelStage):
-                inner = inner * stage.inner_teeth / stage.outer_teeth
-            else:
-                inner = stage.speeds(inner)[0]
-            speeds[stage.name] = inner
+        speeds[side] = abs(ratios[shaft_member(gearset, side)])
+    for stage, outer, _, _ in _stage_chain(machine, speeds):
+        speeds[stage.name] = outer
     return speeds
+
+
+def _stage_chain(machine: MachineDescription, set_speeds: dict[str, Fraction],
+                 ) -> Iterator[tuple[Stage, Fraction, Fraction, Fraction]]:
+    """Each stage with its outer shaft speed, mesh frequency and carrier speed, side by side
+    from the set outward, starting from the set's ``"input"`` and ``"output"`` speeds."""
+    for side in ("input", "output"):
+        inner = set_speeds[side]
+        for stage in (s for s in machine.stages if s.place == side):
+            outer, mesh, carrier = stage.speeds(inner)
+            yield stage, outer, mesh, carrier
+            inner = outer
 
 
 def known_lines(machine: MachineDescription, gearset: GearSet,
@@ -265,21 +277,13 @@ def known_lines(machine: MachineDescription, gearset: GearSet,
     for name in shafts:
         for h in range(1, k.shaft_harmonics + 1):
             locked(h * speeds[name] / ref, f"{_times(h)}{name} shaft", "shaft")
-    for side in ("input", "output"):
-        inner = speeds[side]
-        for stage in (s for s in machine.stages if s.place == side):
-            if isinstance(stage, ParallelStage):
-                mesh, carrier, reach = inner * stage.inner_teeth, Fraction(0), 0
-                inner = inner * stage.inner_teeth / stage.outer_teeth
-            else:
-                outer, mesh, carrier = stage.speeds(inner)
-                reach = 2 * stage.n_planets - 1 if carrier else 0
-                inner = outer
-            for ell in range(1, k.stage_mesh_harmonics + 1):
-                for shift in range(-reach, reach + 1):
-                    label = f"{_times(ell)}{stage.name} mesh" + (
-                        f" {'+' if shift > 0 else '-'} {abs(shift)} f_c" if shift else "")
-                    locked((ell * mesh + shift * carrier) / ref, label, "stage mesh")
+    for stage, _, mesh, carrier in _stage_chain(machine, speeds):
+        reach = 2 * stage.n_planets - 1 if isinstance(stage, PlanetaryStage) and carrier else 0
+        for ell in range(1, k.stage_mesh_harmonics + 1):
+            for shift in range(-reach, reach + 1):
+                label = f"{_times(ell)}{stage.name} mesh" + (
+                    f" {'+' if shift > 0 else '-'} {abs(shift)} f_c" if shift else "")
+                locked((ell * mesh + shift * carrier) / ref, label, "stage mesh")
     if k.line_frequency_hz is not None:
         for h in range(1, k.line_harmonics + 1):
             fixed_hz(h * k.line_frequency_hz,
