@@ -61,7 +61,7 @@ from diagnostics.kinematics import (
     OperatingPoint,
     TachometerShaft,
     member_speeds,
-    shaft_member,
+    tachometer_member,
 )
 from diagnostics.known_lines import KnownLine, MachineDescription, known_lines
 from diagnostics.orders.indicators import condition_indicators
@@ -193,13 +193,8 @@ def gear_context(recording: Recording, tables: dict[str, Any] | None = None,
     # What the user declares in [sensor] wins over what the record's metadata says.
     member = tacho.member
     if sensor.tachometer_shaft is not None:
-        member = shaft_member(gs, sensor.tachometer_shaft)
-        if member == gs.fixed:
-            raise InputError(f"tachometer_shaft = {sensor.tachometer_shaft!r} is the {member}, "
-                             f"which is held in this set (gearset.fixed = {gs.fixed!r}) and "
-                             "gives no pulses: name the shaft the tachometer is on "
-                             "(\"input\", \"output\" or a turning member)",
-                             ".".join(p for p in (where, "sensor", "tachometer_shaft") if p))
+        member = tachometer_member(gs, sensor.tachometer_shaft,
+                                   ".".join(p for p in (where, "sensor", "tachometer_shaft") if p))
     ppr = tacho.pulses_per_revolution
     if sensor.tachometer_pulses_per_revolution is not None:
         ppr = sensor.tachometer_pulses_per_revolution

@@ -481,6 +481,25 @@ def shaft_member(gearset: GearSet, shaft: str) -> Member:
     return shaft  # type: ignore[return-value]
 
 
+def tachometer_member(gearset: GearSet, shaft: str, where: str | None) -> Member:
+    """The member a ``tachometer_shaft`` names (:func:`shaft_member`), refused when it does not
+    turn: a held member gives no pulses.
+
+    Raises
+    ------
+    InputError
+        Named by ``where``, with the shafts that turn (:func:`turning_shafts`).
+    """
+    member = shaft_member(gearset, shaft)
+    if gearset.speed_ratios()[member] != 0.0:
+        return member
+    held = (f"which is held in this set (gearset.fixed = {gearset.fixed!r})"
+            if member == gearset.fixed else "which does not turn in this set")
+    raise InputError(f"tachometer_shaft = {shaft!r} is the {member}, {held} and gives no "
+                     f"pulses: put the tachometer on a shaft that turns, "
+                     f"{', '.join(turning_shafts(gearset))}", where)
+
+
 def turning_shafts(gearset: GearSet) -> list[str]:
     """The shaft names a tachometer of this set can sit on (its members that turn), in words:
     ``["\"input\" (the sun)", "\"output\" (the carrier)", "\"planet\""]`` for a ring-fixed set."""

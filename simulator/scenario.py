@@ -25,8 +25,7 @@ from diagnostics.kinematics import (
     GearSet,
     OperatingPoint,
     TachometerShaft,
-    shaft_member,
-    turning_shafts,
+    tachometer_member,
 )
 from diagnostics.known_lines import KnownLinesSection, Stage
 from diagnostics.validation import validated
@@ -287,17 +286,10 @@ class Scenario(BaseModel):
     @model_validator(mode="after")
     def _tachometer_turns(self) -> Scenario:
         """A tachometer on a member that does not turn gives no pulses: refused by its key."""
-        shaft = self.sensor.tachometer_shaft
-        if shaft is None:
-            return self
-        member = shaft_member(self.gearset, shaft)
-        if self.gearset.speed_ratios()[member] != 0.0:
-            return self
-        held = (f"which is held in this set (gearset.fixed = {self.gearset.fixed!r})"
-                if member == self.gearset.fixed else "which does not turn in this set")
-        raise InputError(f"tachometer_shaft = {shaft!r} is the {member}, {held} and gives no "
-                         f"pulses: put the tachometer on a shaft that turns, "
-                         f"{', '.join(turning_shafts(self.gearset))}", "sensor.tachometer_shaft")
+        if self.sensor.tachometer_shaft is not None:
+            tachometer_member(self.gearset, self.sensor.tachometer_shaft,
+                              "sensor.tachometer_shaft")
+        return self
 
     def to_json_dict(self) -> dict[str, Any]:
         """The scenario as plain JSON-able data (what MCAP metadata and side files store)."""
