@@ -32,8 +32,9 @@ The chain follows MATLAB's ``tachorpm`` [1]_ where it fits:
    spline with ``fit_points`` breakpoints through the instantaneous speeds
    ``1 / (pulses_per_revolution * interval)`` placed at the interval mid-times.
 
-Timing accuracy: an edge that spans at least two samples is located to 1e-3 sample or better; an
-ideal one-sample step can only be located to +/- 0.5 sample, which at high orders is a phase
+Timing accuracy: a smooth edge that spans at least two samples is located to 3e-4 sample or
+better (a ramp with hard corners, not band-limited, to 0.05 sample); an ideal one-sample step can
+only be located to +/- 0.5 sample, which at high orders is a phase
 jitter of ``order * 0.5 / samples_per_revolution`` revolutions.
 
 References

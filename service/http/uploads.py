@@ -203,7 +203,7 @@ async def body_chunks(request: Request, idle_timeout_s: float) -> AsyncIterator[
 
 
 async def read_form(request: Request, directory: Path, *, file_fields: tuple[str, ...],
-                    text_fields: tuple[str, ...], idle_timeout_s: float = 30.0) -> Form:
+                    text_fields: tuple[str, ...], idle_timeout_s: float) -> Form:
     """Stream a ``multipart/form-data`` body into ``directory`` as it arrives.
 
     Parameters
