@@ -45,12 +45,12 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from diagnostics.errors import InputError
 from diagnostics.kinematics import GearSet, shaft_member
+from diagnostics.report import LineSource
 
 _STRICT = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
 
 StageMember = Literal["sun", "ring", "carrier"]
 Place = Literal["input", "output"]
-LineSource = Literal["shaft", "stage mesh", "line frequency", "bearing"]
 
 
 Teeth = Annotated[int, Field(ge=1, le=1000)]

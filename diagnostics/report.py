@@ -106,6 +106,10 @@ class FamilySummary(BaseModel):
     detection_rule: str | None = None
 
 
+#: What makes a known line of the machine (:mod:`diagnostics.known_lines`).
+LineSource = Literal["shaft", "stage mesh", "line frequency", "bearing"]
+
+
 class KnownLineSummary(BaseModel):
     """A line the rest of the machine is declared to make, inside an analysed band
     (``[[stages]]``, ``[known_lines]``: :mod:`diagnostics.known_lines`): labelled, never
@@ -116,7 +120,7 @@ class KnownLineSummary(BaseModel):
     #: Order of the reference shaft (the centre of the interval a fixed-frequency line sweeps).
     order: float
     label: str
-    source: Literal["shaft", "stage mesh", "line frequency", "bearing"]
+    source: LineSource
     #: Fitted amplitude and SNR over the local noise (None: not fitted, on the healthy grid or
     #: sweeping more than a bin with the speed).
     amplitude: float | None = None
