@@ -26,10 +26,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-from diagnostics.kinematics import member_speeds
 from diagnostics.recordings.atomic import atomic_files
 from simulator.dataset.draw import DrawnRecording
-from simulator.sensor import tachometer_shaft
+from simulator.recording import ground_truth
 
 MANIFEST_CSV = "manifest.csv"
 MANIFEST_PARQUET = "manifest.parquet"
@@ -74,18 +73,18 @@ def manifest_row(draw: DrawnRecording, file: str) -> dict[str, Any]:
     scenario = draw.scenario
     if scenario is not None:
         gs, sensor = scenario.gearset, scenario.sensor
-        speeds = member_speeds(gs, scenario.operating)
+        # The recording's own labels, so that the manifest cannot disagree with them.
+        truth = ground_truth(scenario)
         row.update(sun_teeth=gs.sun_teeth, planet_teeth=gs.planet_teeth, ring_teeth=gs.ring_teeth,
                    n_planets=gs.n_planets, fixed=gs.fixed,
-                   mesh_frequency_hz=speeds.mesh_frequency_hz, carrier_hz=speeds.carrier_hz,
+                   mesh_frequency_hz=truth["mesh_frequency_hz"], carrier_hz=truth["carrier_hz"],
                    sample_rate_hz=sensor.sample_rate_hz, duration_s=sensor.duration_s,
                    noise_rms_m_s2=sensor.noise_rms_m_s2, speed_drift=sensor.speed_drift,
                    noise_seed=sensor.seed)
-        if sensor.tachometer:
-            member, _ = tachometer_shaft(gs, speeds, sensor.tachometer_shaft)
-            row.update(tachometer_member=member,
-                       tachometer_pulses_per_revolution=sensor.tachometer_pulses_per_revolution,
-                       planet1_offset_deg=sensor.planet1_offset_deg)
+        if (tacho := truth["tachometer"]) is not None:
+            row.update(tachometer_member=tacho["member"],
+                       tachometer_pulses_per_revolution=tacho["pulses_per_revolution"],
+                       planet1_offset_deg=tacho["planet1_offset_deg"])
         if scenario.faults:
             fault = scenario.faults[0]
             row.update(fault_member=fault.member, fault_planet=fault.planet,
