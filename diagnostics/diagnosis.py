@@ -380,7 +380,7 @@ def reference_angle(recording: Recording, context: GearContext,
         recording.n_samples, recording.sample_rate_hz, tachometer=recording.tachometer_v,
         speed_hz=declared, pulses_per_revolution=context.pulses_per_revolution,
         t0=recording.start_time_s, hysteresis=settings.tachometer_hysteresis,
-        fit_points=settings.speed_fit_points, spike_ratio=settings.pulse_spike_ratio,
+        knot_revolutions=settings.speed_knot_revolutions, spike_ratio=settings.pulse_spike_ratio,
         fill_tolerance=settings.pulse_fill_tolerance)
     if angle.source == "tachometer":
         note = check_tachometer_speed(angle.mean_speed_hz, context, settings)

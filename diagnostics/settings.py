@@ -50,9 +50,11 @@ class DiagnosisSettings(BaseModel):
     #: An interval within 0.2 median intervals of k >= 2 of them has k - 1 missing pulses (a
     #: worn tape): 20 % is far beyond any speed change between pulses and well short of 50 %.
     pulse_fill_tolerance: Annotated[float, Field(gt=0.0, lt=0.5)] = 0.2
-    #: Breakpoints of the least-squares spline of the speed profile (``tachorpm``'s ``FitPoints``):
-    #: enough for a drift, too few to follow the timing jitter of single pulses.
-    speed_fit_points: Annotated[int, Field(ge=2)] = 10
+    #: Narrowest knot span (revolutions) of the spline fitted to the tachometer's pulse times:
+    #: a shaft's inertia keeps its speed from changing appreciably within two turns, and a
+    #: once-per-turn pulse cannot show a faster change anyway (its Nyquist limit is half an
+    #: order); how closely the fit follows within that is chosen from the record.
+    speed_knot_revolutions: Annotated[float, Field(ge=1.0)] = 2.0
 
     # --- order tracking and record checks (diagnostics.diagnosis) ----------------------------
     #: Upsampling before the cubic-spline interpolation of order tracking: the amplitude error of

@@ -53,7 +53,8 @@ from typing import Literal
 
 import numpy as np
 from numba import njit
-from scipy.interpolate import PchipInterpolator, make_lsq_spline
+from scipy.interpolate import BSpline, PchipInterpolator
+from scipy.linalg import eigh
 from scipy.ndimage import median_filter
 
 from diagnostics.errors import InputError, InsufficientDataError
@@ -112,6 +113,20 @@ class ShaftAngle:
     method : str or None
         How the speed was obtained when ``source`` does not say it all (e.g. ``"refined from
         the mesh lines"``); None: as ``source`` says.
+    pulse_timing_error_s : float or None
+        Standard deviation of each pulse time that the fit assumes (s): the sampling's
+        quantisation or edge error, or the jitter the pulses show, whichever is larger; None
+        without pulses.
+    angle_error_rms_rad : float
+        RMS over the record of the error of :meth:`angle_rev` (radians of this shaft), the
+        pulse-timing error propagated through the fit (module docstring, 5). A line of order
+        ``h`` and amplitude ``A`` spreads about ``A^2 h^2 angle_error_rms_rad^2`` of its power
+        into its neighbourhood. 0.0 for a declared speed, and for a speed refined or tracked
+        from the mesh lines (not estimated there).
+    angle_error_extent_orders : float
+        How far from a line (orders of this shaft) that spread power reaches, about: the fit
+        follows variations up to ``dof / (2 * revolutions)`` cycles per revolution, so its
+        error is a phase modulation slower than that. 0.0 where ``angle_error_rms_rad`` is.
     """
 
     source: SpeedSource
@@ -127,6 +142,9 @@ class ShaftAngle:
     _speed_range: tuple[float, float] = field(repr=False)
     warnings: tuple[str, ...] = ()
     method: str | None = None
+    pulse_timing_error_s: float | None = None
+    angle_error_rms_rad: float = 0.0
+    angle_error_extent_orders: float = 0.0
 
     def angle_rev(self, t: np.ndarray | float) -> np.ndarray:
         """Shaft angle (revolutions) at times ``t`` (s); 0 at the first pulse (or at ``t = t0``)."""
@@ -158,12 +176,16 @@ class ShaftAngle:
 
         A tachometer on one member gives the angle of any other through the gear train's
         fixed speed ratio (the Willis relations, :meth:`diagnostics.kinematics.GearSet.
-        speed_ratios`): the pulses, levels and warnings stay those of the measured shaft.
+        speed_ratios`): the pulses, levels and warnings stay those of the measured shaft; the
+        angle error scales with the angle (``ratio`` times the radians) and its extent, in
+        orders of the new shaft, by ``1 / ratio``.
         """
         lo, hi = self.speed_range_hz
         return replace(self, _angle=lambda t: ratio * self.angle_rev(t),
                        _speed=lambda t: ratio * self.speed_hz(t),
-                       _speed_range=(ratio * lo, ratio * hi))
+                       _speed_range=(ratio * lo, ratio * hi),
+                       angle_error_rms_rad=ratio * self.angle_error_rms_rad,
+                       angle_error_extent_orders=self.angle_error_extent_orders / ratio)
 
     def with_warning(self, note: str) -> ShaftAngle:
         """The same angle with one more irregularity noted."""
@@ -232,7 +254,7 @@ def state_levels(tachometer: np.ndarray) -> tuple[float, float]:
     return low, high
 
 
-def detect_pulses(
+def detect_edges(
     tachometer: np.ndarray,
     fs: float,
     *,
@@ -242,7 +264,7 @@ def detect_pulses(
     edge: Literal["rising", "falling"] = "rising",
     t0: float = 0.0,
 ) -> np.ndarray:
-    """Times of the pulse edges of a tachometer channel, to a fraction of a sample.
+    """Times of the pulse edges of a tachometer channel, to a fraction of a sample, and their widths.
 
     Parameters
     ----------
@@ -265,8 +287,12 @@ def detect_pulses(
 
     Returns
     -------
-    ndarray
+    times : ndarray
         Edge times (s), increasing.
+    widths : ndarray
+        Each edge's effective number of rising samples, ``(sum r)^2 / sum r^2`` of its rises
+        ``r``: 1 when the transition has no intermediate sample (an edge sharper than a sample,
+        timed only to +/- half a sample), about ``w`` for a ramp ``w`` samples wide.
 
     Raises
     ------
@@ -295,7 +321,24 @@ def detect_pulses(
             f"no {edge} edge found in the tachometer channel (levels {low:.3g} to {high:.3g} V, "
             f"{x.size} samples): the record may be shorter than one pulse period; record longer "
             "or declare the shaft speed")
-    return t0 + _edge_centroids(x, j, low, high) / fs
+    times, widths = _edge_centroids(x, j, low, high)
+    return t0 + times / fs, widths
+
+
+def detect_pulses(
+    tachometer: np.ndarray,
+    fs: float,
+    *,
+    levels: tuple[float, float] | None = None,
+    hysteresis: tuple[float, float] = (0.3, 0.7),
+    reference: float = 0.5,
+    edge: Literal["rising", "falling"] = "rising",
+    t0: float = 0.0,
+) -> np.ndarray:
+    """Times (s) of the pulse edges of a tachometer channel: :func:`detect_edges` without the
+    widths."""
+    return detect_edges(tachometer, fs, levels=levels, hysteresis=hysteresis, reference=reference,
+                        edge=edge, t0=t0)[0]
 
 
 #: Longest run of samples, each side of the mid-reference crossing, an edge's centroid is taken
@@ -305,8 +348,10 @@ EDGE_HALF_SPAN_SAMPLES = 16
 
 
 @njit(cache=True, nogil=True)
-def _edge_centroids(x: np.ndarray, crossings: np.ndarray, low: float, high: float) -> np.ndarray:
-    """Sample position of each rising edge: the centroid of its rises (module docstring, 2).
+def _edge_centroids(x: np.ndarray, crossings: np.ndarray, low: float,
+                    high: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sample position of each rising edge, the centroid of its rises (module docstring, 2), and
+    its width: the effective number of rises ``(sum r)^2 / sum r^2`` (1: no intermediate sample).
 
     ``crossings[k]`` is the sample ``i`` with ``x[i] < mid <= x[i + 1]``. The edge is the run of
     strictly rising samples through it, at most :data:`EDGE_HALF_SPAN_SAMPLES` each side, from
@@ -314,6 +359,7 @@ def _edge_centroids(x: np.ndarray, crossings: np.ndarray, low: float, high: floa
     rises ``x[i+1] - x[i]`` weigh the positions ``i + 1/2``.
     """
     out = np.empty(crossings.size)
+    width = np.empty(crossings.size)
     for k in range(crossings.size):
         j = crossings[k]
         a = j
@@ -326,12 +372,15 @@ def _edge_centroids(x: np.ndarray, crossings: np.ndarray, low: float, high: floa
             b += 1
         moment = 0.0
         total = 0.0
+        squares = 0.0
         for i in range(a, b):
             rise = x[i + 1] - x[i]
             moment += (i + 0.5) * rise
             total += rise
+            squares += rise * rise
         out[k] = moment / total
-    return out
+        width[k] = total * total / squares
+    return out, width
 
 
 @njit(cache=True, nogil=True)
@@ -516,12 +565,13 @@ def shaft_angle_from_pulses(
     t_start_s: float | None = None,
     t_end_s: float | None = None,
     clean: bool = True,
-    fit_points: int = 10,
+    sampling: EdgeTiming | None = None,
+    knot_revolutions: float = 2.0,
     spike_ratio: float = 0.5,
     fill_tolerance: float = 0.2,
     state_levels_v: tuple[float, float] | None = None,
 ) -> ShaftAngle:
-    """Shaft angle and speed from pulse times.
+    """Shaft angle and speed from pulse times: the fit of module docstring, 5.
 
     Parameters
     ----------
@@ -533,9 +583,13 @@ def shaft_angle_from_pulses(
         Time span of the record (s); default the first and last pulse.
     clean : bool
         Remove spurious and fill missing pulses (:func:`clean_pulse_times`).
-    fit_points : int
-        Breakpoints of the least-squares cubic spline of the speed profile (``tachorpm``'s
-        ``FitPoints``, default 10 there too); fewer are used when there are few pulses.
+    sampling : EdgeTiming, optional
+        How the sampling errs on each pulse time (:func:`edge_timing`); None for times known
+        without a sampling error. The fit assumes its standard deviation, or the larger one
+        its residuals show (jitter), see :func:`fit_pulse_times`.
+    knot_revolutions : float
+        Narrowest knot span of the spline of pulse time versus angle (rev): the shaft's speed
+        is taken to change appreciably only over this many revolutions.
     spike_ratio, fill_tolerance : float
         See :func:`clean_pulse_times`.
     state_levels_v : (float, float), optional
@@ -544,7 +598,8 @@ def shaft_angle_from_pulses(
     Returns
     -------
     ShaftAngle
-        Angle 0 at the first (cleaned) pulse, ``1 / pulses_per_revolution`` rev per pulse.
+        Angle 0 where the fit puts the first (cleaned) pulse, ``1 / pulses_per_revolution`` rev
+        per pulse; ``angle_error_rms_rad`` the fit's RMS angle error.
 
     Raises
     ------
@@ -554,6 +609,7 @@ def shaft_angle_from_pulses(
         Bad arguments.
     """
     ppr = whole_number(pulses_per_revolution, "pulses_per_revolution")
+    knots_rev = positive(knot_revolutions, "knot_revolutions (narrowest knot span, rev)")
     tp = np.array(pulse_times, dtype=float).ravel()
     if not np.all(np.isfinite(tp)):
         raise InputError("pulse times must be finite numbers (s)")
@@ -575,19 +631,81 @@ def shaft_angle_from_pulses(
         raise InputError(f"record span {t_start} .. {t_end} s: the end precedes the start")
 
     inst = 1.0 / (ppr * np.diff(tp))
-    angle = _angle_through_pulses(tp, ppr, inst)
-    speed = _smooth_speed(0.5 * (tp[1:] + tp[:-1]), inst, fit_points)
+    fit = fit_pulse_times(tp, ppr, 0.0 if sampling is None else sampling.std_s, knots_rev)
+    sigma = fit.timing_error_s
+    made = _angle_from_fit(fit, ppr)
+    error_rad = 2.0 * np.pi * fit.angle_error_rms_rev(sampling)
+    extent = 0.5 * fit.dof / fit.span_rev
+    if made is None:
+        notes = (*notes, "the fit of the tachometer pulses is not monotone; the angle is "
+                 "interpolated through every pulse, with each pulse's timing error")
+        made = (_angle_through_pulses(tp, ppr, inst), _speed_through_pulses(tp, inst))
+        error_rad = 2.0 * np.pi * float(np.mean(inst)) * sigma
+        extent = 0.5 * ppr
+    angle, speed = made
     return ShaftAngle(
         source="tachometer", t_start_s=t_start, t_end_s=t_end, pulse_times_s=tp,
         pulses_per_revolution=ppr, n_rejected=n_rej, n_filled=n_fill,
         state_levels=state_levels_v, _angle=angle, _speed=speed,
-        _speed_range=(float(inst.min()), float(inst.max())), warnings=notes)
+        _speed_range=(float(inst.min()), float(inst.max())), warnings=notes,
+        pulse_timing_error_s=sigma, angle_error_rms_rad=float(error_rad),
+        angle_error_extent_orders=float(extent))
+
+
+def _angle_from_fit(fit: PulseFit, ppr: int) -> tuple[Callable[[np.ndarray], np.ndarray],
+                                                       Callable[[np.ndarray], np.ndarray]] | None:
+    """The angle and speed functions of time from the fitted ``t(theta)``; None if not monotone.
+
+    The fitted time is inverted on a grid of angles 16 per knot span (and 4 per pulse
+    interval at least), from one pulse interval before the first pulse to one after the last;
+    the PCHIP of angle versus time through that grid is the angle there (its error, for a
+    cubic between grid points 1/16 of a knot span apart, is below 1e-7 of the angle change over
+    a span), and beyond it the angle goes on linearly with the fit's end speeds.
+    """
+    step = min(fit.knot_span_rev / 16.0, 0.25 / ppr)
+    lo, hi = -1.0 / ppr, fit.span_rev + 1.0 / ppr
+    theta = np.linspace(lo, hi, int(np.ceil((hi - lo) / step)) + 1)
+    t = fit.time_s(theta)
+    slope = fit.seconds_per_rev(theta)
+    if not (np.all(np.diff(t) > 0) and np.all(slope > 0)):
+        return None
+    pchip = PchipInterpolator(t, theta, extrapolate=True)
+    breaks = np.ascontiguousarray(pchip.x, dtype=float)
+    coef = np.ascontiguousarray(pchip.c.reshape(4, -1), dtype=float)
+    lo_edge, hi_edge = float(t[0]), float(t[-1])
+    ends = (float(theta[0]), float(1.0 / slope[0]), float(theta[-1]), float(1.0 / slope[-1]))
+    span = fit.span_rev
+
+    def angle(tq: np.ndarray) -> np.ndarray:
+        tq = np.atleast_1d(tq)
+        out = np.empty(tq.shape)
+        _pchip_angle(breaks, coef, np.ascontiguousarray(tq, dtype=float).ravel(), lo_edge,
+                     hi_edge, ends, out.reshape(-1))
+        return out
+
+    def speed(tq: np.ndarray) -> np.ndarray:
+        return 1.0 / fit.seconds_per_rev(np.clip(angle(tq), 0.0, span))
+
+    return angle, speed
+
+
+def _speed_through_pulses(tp: np.ndarray, inst: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """The instantaneous speeds at the interval mid-times, linearly interpolated, constant
+    beyond (the fallback of an angle through every pulse)."""
+    mid = 0.5 * (tp[1:] + tp[:-1])
+
+    def speed(t: np.ndarray) -> np.ndarray:
+        return np.interp(np.atleast_1d(t), mid, inst)
+
+    return speed
 
 
 def _angle_through_pulses(tp: np.ndarray, ppr: int,
                           inst: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
     """The angle (rev) at any time: the PCHIP of pulse index versus time through every pulse,
-    its end pieces continued for one interval, then linear with the speed reached."""
+    its end pieces continued for one interval, then linear with the speed reached. Each
+    pulse's timing error goes into the angle unsmoothed: only the fallback of a fit that is not
+    monotone."""
     rev = np.arange(tp.size) / ppr
     pchip = PchipInterpolator(tp, rev, extrapolate=True)
     dpchip = pchip.derivative()
@@ -672,7 +790,7 @@ def shaft_angle_from_tachometer(
     edge: Literal["rising", "falling"] = "rising",
     t0: float = 0.0,
     clean: bool = True,
-    fit_points: int = 10,
+    knot_revolutions: float = 2.0,
     spike_ratio: float = 0.5,
     fill_tolerance: float = 0.2,
 ) -> ShaftAngle:
@@ -690,17 +808,19 @@ def shaft_angle_from_tachometer(
         See :func:`detect_pulses`.
     clean : bool
         Reject spurious and fill missing pulses (:func:`clean_pulse_times`).
-    fit_points : int
-        Breakpoints of the smoothed speed profile (as ``tachorpm``'s ``FitPoints``).
+    knot_revolutions : float
+        Narrowest knot span of the fit of the pulse times (rev), see
+        :func:`shaft_angle_from_pulses`.
     spike_ratio, fill_tolerance : float
         See :func:`clean_pulse_times`.
 
     Returns
     -------
     ShaftAngle
-        Angle in revolutions, 0 at the first pulse; valid over the whole record (the end
-        cubic pieces continued for one interval before the first and after the last pulse,
-        then a linear continuation).
+        Angle in revolutions, 0 where the fit puts the first pulse; valid over the whole record
+        (the fit continued for one pulse interval before the first and after the last pulse,
+        then a linear continuation). The fit assumes the timing error the edges' shape leaves
+        (:func:`pulse_timing_error_s`) or the jitter the pulses show, whichever is larger.
 
     Raises
     ------
@@ -712,10 +832,11 @@ def shaft_angle_from_tachometer(
     x = as_signal(tachometer, "tachometer channel")
     fs = positive(fs, "fs (sample rate, Hz)")
     lv = state_levels(x) if levels is None else (float(levels[0]), float(levels[1]))
-    tp = detect_pulses(x, fs, levels=lv, hysteresis=hysteresis, edge=edge, t0=t0)
+    tp, widths = detect_edges(x, fs, levels=lv, hysteresis=hysteresis, edge=edge, t0=t0)
     return shaft_angle_from_pulses(
         tp, pulses_per_revolution=pulses_per_revolution, t_start_s=t0,
-        t_end_s=t0 + (x.size - 1) / fs, clean=clean, fit_points=fit_points,
+        t_end_s=t0 + (x.size - 1) / fs, clean=clean,
+        sampling=edge_timing(widths, fs), knot_revolutions=knot_revolutions,
         spike_ratio=spike_ratio, fill_tolerance=fill_tolerance, state_levels_v=lv)
 
 
@@ -764,7 +885,7 @@ def resolve_shaft_angle(
     t0: float = 0.0,
     fallback_to_declared: bool = True,
     hysteresis: tuple[float, float] = (0.3, 0.7),
-    fit_points: int = 10,
+    knot_revolutions: float = 2.0,
     spike_ratio: float = 0.5,
     fill_tolerance: float = 0.2,
 ) -> ShaftAngle:
@@ -790,7 +911,7 @@ def resolve_shaft_angle(
         Time of the first sample (s).
     fallback_to_declared : bool
         Use ``speed_hz`` when the tachometer channel cannot be used.
-    hysteresis, fit_points
+    hysteresis, knot_revolutions
         See :func:`shaft_angle_from_tachometer`.
     spike_ratio, fill_tolerance
         See :func:`clean_pulse_times`.
@@ -816,7 +937,8 @@ def resolve_shaft_angle(
                              f"channel {n_samples}: they must be sampled together")
         return shaft_angle_from_tachometer(
             tach, fs, pulses_per_revolution=pulses_per_revolution, hysteresis=hysteresis, t0=t0,
-            fit_points=fit_points, spike_ratio=spike_ratio, fill_tolerance=fill_tolerance)
+            knot_revolutions=knot_revolutions, spike_ratio=spike_ratio,
+            fill_tolerance=fill_tolerance)
     except InputError as exc:
         if speed_hz is None or not fallback_to_declared:
             raise
@@ -826,30 +948,271 @@ def resolve_shaft_angle(
 
 
 # --------------------------------------------------------------------------------------------
-# helpers
+# Pulse timing error and the fit of the pulse times (module docstring, 4 and 5)
 # --------------------------------------------------------------------------------------------
-def _smooth_speed(tm: np.ndarray, v: np.ndarray,
-                  fit_points: int) -> Callable[[np.ndarray], np.ndarray]:
-    """Least-squares cubic spline of speed versus time, constant outside the data."""
-    n_bp = max(2, int(fit_points))
-    while n_bp > 2 and v.size < n_bp + 2:
-        n_bp -= 1
-    lo, hi = float(tm[0]), float(tm[-1])
-    if v.size >= 4 and n_bp >= 2 and hi > lo:
-        interior = np.linspace(lo, hi, n_bp)[1:-1]
-        knots = np.r_[[lo] * 4, interior, [hi] * 4]
-        try:
-            spl = make_lsq_spline(tm, v, knots, k=3)
+#: Most knot spans of the pulse-time spline: a longer record gets proportionally wider spans
+#: (the fit's linear algebra is dense in the spline's coefficients).
+MAX_KNOT_SPANS = 400
 
-            def speed(t: np.ndarray) -> np.ndarray:
-                return spl(np.clip(np.atleast_1d(t), lo, hi))
 
-            return speed
-        except (ValueError, np.linalg.LinAlgError):
-            pass
-    coef = np.polyfit(tm, v, 1) if v.size >= 2 and hi > lo else np.array([0.0, float(v.mean())])
+@dataclass(frozen=True)
+class EdgeTiming:
+    """How sampling errs on an edge's time: the error versus where the edge falls between samples.
 
-    def speed_lin(t: np.ndarray) -> np.ndarray:
-        return np.polyval(coef, np.clip(np.atleast_1d(t), lo, hi))
+    Attributes
+    ----------
+    fs : float
+        Sample rate (Hz).
+    errors_samples : ndarray
+        Error of the centroid time (samples) for an edge at the sub-sample phases
+        ``(k + 1/2) / K``, ``k = 0 .. K-1`` (:func:`edge_timing_error_samples`).
+    """
 
-    return speed_lin
+    fs: float
+    errors_samples: np.ndarray
+
+    @property
+    def std_s(self) -> float:
+        """Standard deviation of the error (s) over a uniformly distributed phase."""
+        return float(np.sqrt(np.mean(self.errors_samples**2))) / self.fs
+
+    def error_s(self, times_s: np.ndarray, offset: float) -> np.ndarray:
+        """The errors (s) of edges at ``times_s`` with the sample clock shifted by ``offset``
+        samples."""
+        k = self.errors_samples.size
+        phase = np.mod(times_s * self.fs + offset, 1.0)
+        return self.errors_samples[np.minimum((phase * k).astype(int), k - 1)] / self.fs
+
+
+def edge_timing_error_samples(width_samples: float, phases: int = 64) -> np.ndarray:
+    """Error (samples) of an edge time located by the centroid of its rises, versus its phase.
+
+    The edge is modelled as a linear ramp ``width_samples`` wide (0: an instantaneous step)
+    whose mid-level instant falls at the sub-sample phases ``(k + 1/2) / phases``; the error of
+    :func:`_edge_centroids` is returned for each. A step gives the uniform quantisation error
+    (RMS ``1 / sqrt(12) = 0.289`` sample); a ramp with hard corners, a few hundredths of a
+    sample or less.
+    """
+    w = max(float(width_samples), 0.0)
+    n = int(2 * np.ceil(w) + 8)
+    idx = np.arange(n, dtype=float)
+    errors = np.empty(phases)
+    for q, phase in enumerate((np.arange(phases) + 0.5) / phases):
+        c = n / 2 + phase
+        x = (np.where(idx >= c, 1.0, 0.0) if w == 0.0
+             else np.clip((idx - c) / w + 0.5, 0.0, 1.0))
+        j = np.flatnonzero((x[:-1] < 0.5) & (x[1:] >= 0.5))
+        errors[q] = _edge_centroids(x, j.astype(np.int64), 0.0, 1.0)[0][0] - c
+    return errors
+
+
+def edge_timing(widths: np.ndarray, fs: float) -> EdgeTiming:
+    """The timing error that sampling leaves in each pulse time, from the edges' widths.
+
+    ``widths`` are the edges' effective numbers of rising samples (:func:`detect_edges`: 1
+    when the transition has no intermediate sample). An edge sharper than a sample (a TTL probe
+    sampled by the acquisition: at least half the edges have no intermediate sample) is timed
+    only to the sample grid: a uniform error of +/- half a sample, ``1 / (sqrt(12) fs)``. A
+    softer edge, the median width wide, gets the error of a linear ramp that wide
+    (:func:`edge_timing_error_samples`).
+    """
+    hard = widths.size == 0 or float(np.mean(widths <= 1.0 + 1e-9)) >= 0.5
+    width = 0.0 if hard else float(np.median(widths))
+    return EdgeTiming(fs=float(fs), errors_samples=edge_timing_error_samples(width))
+
+
+@dataclass(frozen=True)
+class PulseFit:
+    """The penalised spline of pulse time versus shaft angle (module docstring, 4).
+
+    Attributes
+    ----------
+    spline : BSpline
+        Pulse time minus the record's mean-speed line, versus angle (rev).
+    t0_s, period_s : float
+        The mean-speed line ``t0_s + period_s * theta`` added back (s, s/rev).
+    span_rev : float
+        Angle of the last pulse (rev); the first is at 0.
+    ppr : int
+        Pulses per revolution.
+    timing_error_s : float
+        The pulse-timing standard deviation the fit assumes (s).
+    lam : float
+        The chosen smoothing (``inf``: the penalty's null space alone, constant acceleration).
+    dof : float
+        Effective degrees of freedom, the trace of the hat matrix.
+    knot_span_rev : float
+        Width of the knot spans (rev).
+    error_angles_rev : ndarray
+        Where the fit's error is evaluated: uniformly over ``[0, span_rev]``.
+    white_modes : ndarray
+        ``(k, grid)``: for independent pulse-time errors of standard deviation ``s`` the fitted
+        time's error at ``error_angles_rev`` is ``s * white_modes.T @ xi``, ``xi`` ``k``
+        independent unit variables.
+    smoother : callable
+        The fit's linear map from pulse-time errors (s, one per pulse) to the fitted time's
+        error at ``error_angles_rev`` (s).
+    """
+
+    spline: BSpline
+    t0_s: float
+    period_s: float
+    span_rev: float
+    ppr: int
+    timing_error_s: float
+    lam: float
+    dof: float
+    knot_span_rev: float
+    error_angles_rev: np.ndarray
+    white_modes: np.ndarray
+    smoother: Callable[[np.ndarray], np.ndarray]
+
+    def time_s(self, theta: np.ndarray) -> np.ndarray:
+        """Fitted time (s) at which the shaft is at angle ``theta`` (rev)."""
+        return self.t0_s + self.period_s * theta + self.spline(theta)
+
+    def seconds_per_rev(self, theta: np.ndarray) -> np.ndarray:
+        """Fitted ``dt / dtheta`` (s/rev), the reciprocal of the speed."""
+        return self.period_s + self.spline.derivative()(theta)
+
+    def angle_error_rms_rev(self, sampling: EdgeTiming | None = None) -> float:
+        """RMS over the record of the fitted angle's error about its mean (rev).
+
+        The angle error is ``speed * time error``; its mean over the record is a constant
+        angle offset that no order sees. The sampling's share is propagated with the record's
+        own sample phases (the error pattern of edges at the fitted pulse instants, averaged
+        over 16 offsets of the sample clock and periods within the fit's uncertainty),
+        the rest of ``timing_error_s^2`` (jitter) as
+        independent errors.
+        """
+        v = 1.0 / self.seconds_per_rev(self.error_angles_rev)
+        white = v * self.white_modes
+        white -= white.mean(axis=1, keepdims=True)
+        per_unit = float(np.mean(np.sum(white**2, axis=0)))
+        if sampling is None:
+            return float(np.sqrt(self.timing_error_s**2 * per_unit))
+        jitter2 = max(self.timing_error_s**2 - sampling.std_s**2, 0.0)
+        n_pulses = int(round(self.span_rev * self.ppr)) + 1
+        instants = self.time_s(np.arange(n_pulses) / self.ppr)
+        # The fitted instants are only known to the sampling too: the fitted period is uncertain
+        # by about 1/sqrt(n) sample over the record (a straight line through n pulses with
+        # errors of 1/sqrt(12) sample), and a beat slower than the record hides in it, so the
+        # clock offsets are paired with periods spread uniformly that much (at most +/- 1/2).
+        spread = min(1.0, np.sqrt(12.0 / n_pulses))
+        ramp = spread * np.arange(n_pulses) / max(n_pulses - 1, 1) / sampling.fs
+        total = 0.0
+        for k in range(16):
+            shifted = instants + ramp * (((7 * k) % 16 + 0.5) / 16 - 0.5)
+            err = v * self.smoother(sampling.error_s(shifted, (k + 0.5) / 16))
+            total += float(np.mean((err - err.mean()) ** 2)) / 16
+        return float(np.sqrt(total + jitter2 * per_unit))
+
+
+def _smoothing_by_cp(d: np.ndarray, z: np.ndarray, s2: float) -> tuple[float, np.ndarray]:
+    """The smoothing ``lam`` that minimises Mallows' C_p, ``RSS + 2 s^2 dof``, and the hat
+    matrix's eigenvalues ``g = 1 / (1 + lam d)`` on the penalised modes for it.
+
+    In the Demmler-Reinsch basis of the penalised part ``RSS(lam) = const + sum((1 - g) z)^2``
+    and ``dof = const + sum g``, so each candidate costs O(m); the candidates are infinity (the
+    penalty's null space alone: constant acceleration) and 161 values over 20 decades of
+    ``lam * max(d)``. Ties go to the smoother fit.
+    """
+    scale = float(np.max(d)) if d.size else 1.0
+    best_lam, best_cp, best_g = np.inf, float(np.sum(z**2)), np.zeros(d.size)
+    for lam in np.logspace(12, -8, 161) / scale:
+        g = 1.0 / (1.0 + lam * d)
+        cp = float(np.sum(((1.0 - g) * z) ** 2) + 2.0 * s2 * np.sum(g))
+        if cp < best_cp * (1.0 - 1e-9):
+            best_lam, best_cp, best_g = float(lam), cp, g
+    return best_lam, best_g
+
+
+def fit_pulse_times(tp: np.ndarray, ppr: int, timing_error_s: float,
+                    knot_revolutions: float) -> PulseFit:
+    """Penalised cubic spline of the pulse times versus their angles, smoothing from the record.
+
+    The spline (uniform knots ``h >= knot_revolutions`` apart, at least two pulses per
+    coefficient) minimises ``sum (t_j - t(theta_j))^2 + lam * sum (Delta^3 c)^2``: the third
+    differences of its coefficients are its third derivative, the change of the shaft's
+    acceleration, so the penalty leaves a constant acceleration free. ``lam`` minimises
+    Mallows' C_p for the timing variance ``s^2`` (the expected squared error of the fit at the
+    pulses); ``s`` is ``timing_error_s``, or the larger value the residuals imply,
+    ``RSS / (n - dof)``, iterated to agreement (a discrepancy principle for the jitter).
+
+    Parameters
+    ----------
+    tp : ndarray
+        Pulse times (s), increasing, at least 3.
+    ppr : int
+        Pulses per revolution: pulse ``j`` is at ``j / ppr`` rev.
+    timing_error_s : float
+        Standard deviation of each pulse time (s) that the sampling leaves.
+    knot_revolutions : float
+        Narrowest knot span (rev).
+
+    Returns
+    -------
+    PulseFit
+    """
+    theta = np.arange(tp.size) / ppr
+    span = float(theta[-1])
+    period = float((tp[-1] - tp[0]) / span)
+    y = tp - tp[0] - period * theta             # small: the conditioning of the normal equations
+    degree = 3 if tp.size >= 4 else 2
+    n_spans = max(1, min(int(np.ceil(span / knot_revolutions - 1e-9)), MAX_KNOT_SPANS,
+                         (tp.size - 2) // 2))
+    h = span / n_spans
+    knots = h * np.arange(-degree, n_spans + degree + 1, dtype=float)
+    basis = BSpline.design_matrix(theta, knots, degree, extrapolate=True).tocsr()
+    m = basis.shape[1]
+    gram = np.asarray((basis.T @ basis).todense())
+    r = np.asarray(basis.T @ y).ravel()
+    # Coefficients = null (polynomial sequences of the penalty's order, unpenalised) + the
+    # orthogonal complement (penalised); the complement's fit is taken after the null part's.
+    order = min(3, m - 1)
+    null, _ = np.linalg.qr(np.vander(np.linspace(-1.0, 1.0, m), order, increasing=True))
+    full, _ = np.linalg.qr(np.hstack([null, np.eye(m)]))
+    comp = full[:, order:m]
+    diff = np.diff(comp, order, axis=0)
+    pen = diff.T @ diff
+    gnn = null.T @ gram @ null
+    e = np.linalg.solve(gnn, null.T @ gram @ comp)                 # alpha = alpha0 - e beta
+    alpha0 = np.linalg.solve(gnn, null.T @ r)
+    gtil = comp.T @ gram @ comp - (comp.T @ gram @ null) @ e
+    rtil = comp.T @ r - (comp.T @ gram @ null) @ alpha0
+    d, v = eigh(pen, gtil)                                         # v^T gtil v = I
+    d = np.clip(d, 0.0, None)
+    z = v.T @ rtil                                                 # Cov(z) = s^2 I
+    null_fit = null @ alpha0
+    base_rss = max(float(y @ y - 2 * null_fit @ r + null_fit @ gram @ null_fit - z @ z), 0.0)
+    s2 = float(timing_error_s) ** 2
+    for _ in range(8):
+        lam, g = _smoothing_by_cp(d, z, s2)
+        rss = base_rss + float(np.sum(((1.0 - g) * z) ** 2))
+        # Jitter beyond the sampling's error shows as residuals larger than it: the variance
+        # the residuals imply, RSS / (n - dof), replaces the assumed one until they agree.
+        implied = rss / max(tp.size - order - float(np.sum(g)), 1.0)
+        if implied <= s2 * 1.01:
+            break
+        s2 = implied
+    beta = v @ (g * z)
+    coef = null @ (alpha0 - e @ beta) + comp @ beta
+    spline = BSpline(knots, coef, degree, extrapolate=True)
+    grid = np.linspace(0.0, span, int(min(4000, max(64, 8 * n_spans + 1))))
+    rows = BSpline.design_matrix(grid, knots, degree, extrapolate=True).toarray()
+    # Independent errors: the null part's coordinates (whitened by the Cholesky factor of its
+    # Gram matrix) and z are independent with the variance s^2 each.
+    chol = np.linalg.cholesky(gnn)
+    modes = np.vstack([np.linalg.solve(chol, (rows @ null).T),
+                       g[:, None] * (v.T @ ((comp - null @ e).T @ rows.T))])
+
+    def smoother(err: np.ndarray) -> np.ndarray:
+        rr = np.asarray(basis.T @ err).ravel()
+        a0 = np.linalg.solve(gnn, null.T @ rr)
+        b = v @ (g * (v.T @ (comp.T @ rr - (comp.T @ gram @ null) @ a0)))
+        return rows @ (null @ (a0 - e @ b) + comp @ b)
+
+    return PulseFit(spline=spline, t0_s=float(tp[0]), period_s=period, span_rev=span, ppr=ppr,
+                    timing_error_s=float(np.sqrt(s2)), lam=lam, dof=order + float(np.sum(g)),
+                    knot_span_rev=h, error_angles_rev=grid, white_modes=modes,
+                    smoother=smoother)

@@ -12,7 +12,7 @@ INVALID: dict[str, object] = {
     "tachometer_hysteresis": (0.6, 0.7),        # the 50 % edge instant must lie inside the band
     "pulse_spike_ratio": 1.0,                   # every interval would be a spike
     "pulse_fill_tolerance": 0.5,                # 1.5 intervals would be both 1 and 2 of them
-    "speed_fit_points": 1,                      # a spline needs two breakpoints
+    "speed_knot_revolutions": 0.5,              # knots closer than a turn follow its pulses
     "tracking_upsample": 0,
     "nyquist_margin": 0.9,                      # below Nyquist itself
     "sample_rate_member_orders": 0.0,

@@ -225,21 +225,26 @@ def _centroid(x: np.ndarray, j: int, low: float, high: float, half_span: int = 1
     return float(np.sum((np.arange(a, b) + 0.5) * rises) / np.sum(rises))
 
 
-def test_angle_is_the_pchip_of_the_pulses_with_linear_ends():
-    """The compiled angle evaluation gives PchipInterpolator's values inside and the linear
-    continuation outside, for any order of the times."""
+def test_angle_is_the_pchip_of_the_fitted_instants_with_linear_ends():
+    """The compiled angle evaluation gives PchipInterpolator's values through the fit's grid of
+    (time, angle) points inside, and a linear continuation with a positive speed outside."""
     from scipy.interpolate import PchipInterpolator
+
+    from diagnostics.orders.tachometer import _angle_from_fit, fit_pulse_times
 
     rng = np.random.default_rng(2)
     tp = np.cumsum(rng.uniform(0.09, 0.11, 40))
     angle = shaft_angle_from_pulses(tp, clean=False)
-    pchip = PchipInterpolator(tp, np.arange(tp.size), extrapolate=True)
-    lo, hi = 2 * tp[0] - tp[1], 2 * tp[-1] - tp[-2]
-    t = np.concatenate([rng.uniform(lo, hi, 2000), tp, [lo, hi]])
-    np.testing.assert_array_equal(angle.angle_rev(t), pchip(t))
-    np.testing.assert_array_equal(angle.angle_rev(np.sort(t)), pchip(np.sort(t)))
-    outside = np.array([lo - 1.0, hi + 2.0])
+    fit = fit_pulse_times(tp, 1, 0.0, 2.0)
+    made = _angle_from_fit(fit, 1)
+    assert made is not None
+    step = min(fit.knot_span_rev / 16.0, 0.25)
+    theta = np.linspace(-1.0, fit.span_rev + 1.0, int(np.ceil((fit.span_rev + 2.0) / step)) + 1)
+    grid_t = fit.time_s(theta)
+    pchip = PchipInterpolator(grid_t, theta, extrapolate=True)
+    t = np.concatenate([rng.uniform(grid_t[0], grid_t[-1], 2000), tp])
+    np.testing.assert_allclose(angle.angle_rev(t), pchip(t), rtol=0, atol=1e-12)
+    outside = np.array([grid_t[0] - 1.0, grid_t[-1] + 2.0])
     a = angle.angle_rev(outside)
-    assert a[0] < 0 < a[1] - tp.size + 1
-    grid = t[:2040].reshape(4, -1)
-    np.testing.assert_array_equal(angle.angle_rev(grid), pchip(grid))
+    assert a[0] < -1.0 and a[1] > fit.span_rev + 1.0
+    assert np.all(angle.speed_hz(np.linspace(0, tp[-1] + 1, 500)) > 0)
