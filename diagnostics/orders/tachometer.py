@@ -24,18 +24,47 @@ The chain follows MATLAB's ``tachorpm`` [1]_ where it fits:
    shorter than the local median interval; they are removed one at a time, keeping the pulse whose
    removal leaves intervals closest to the median. Missing pulses leave intervals close to an
    integer multiple ``k >= 2`` of the local median; ``k - 1`` pulses are inserted at equal spacing.
-4. *Angle and speed.* Pulse ``j`` (0-based) is at ``j / pulses_per_revolution`` revolutions. The
-   angle between pulses is the monotone piecewise-cubic (PCHIP) interpolant of pulse index versus
-   time, which passes exactly through every pulse; its end pieces are continued for one pulse
-   interval before the first and after the last pulse, and the angle goes on linearly beyond.
-   The speed profile is, as ``tachorpm``'s default ``FitType="smooth"``, a least-squares cubic
-   spline with ``fit_points`` breakpoints through the instantaneous speeds
-   ``1 / (pulses_per_revolution * interval)`` placed at the interval mid-times.
+4. *Angle and speed: a fit, not an interpolation.* Pulse ``j`` (0-based) is at
+   ``theta_j = j / pulses_per_revolution`` revolutions; its time ``t_j`` is a measurement with
+   an error. The shaft's inertia keeps its speed from changing appreciably within a few turns,
+   so the angle comes from a fit of ``t(theta)`` (:func:`fit_pulse_times`): a cubic spline on
+   uniform knots at least ``knot_revolutions`` (2) apart, at least two pulses per coefficient,
+   that minimises ``sum_j (t_j - t(theta_j))^2 + lam sum (Delta^3 c)^2``. The third differences
+   of its coefficients are its third derivative, the change of the shaft's acceleration: a
+   constant acceleration (a ramp) is free, and ``lam`` sets how much change the record must
+   show to be followed. ``lam`` minimises Mallows' ``C_p = RSS + 2 s^2 dof``, the expected
+   squared error of the fit at the pulses for pulse-time errors of variance ``s^2`` (computed
+   for every ``lam`` at once in the Demmler-Reinsch basis). ``s`` is the sampling's error (5);
+   when the residuals imply a larger variance, ``RSS / (n - dof)`` (jitter of the probe or the
+   tape), that one, iterated to agreement (a discrepancy principle). The angle at any time is
+   the inverse of the fitted ``t(theta)`` (the PCHIP through it at 16 points per knot span),
+   continued for one pulse interval before the first and after the last pulse, then linearly;
+   the speed is ``1 / t'(theta)``, positive, and the angle monotone (a fit that is not falls
+   back to the angle through every pulse, with a warning).
+5. *What the fit assumes and leaves.* An edge sharper than a sample (a TTL probe: the
+   transition has no intermediate sample, :func:`detect_edges`) is timed only to the sample
+   grid, an error uniform in +/- half a sample, ``s = 1 / (sqrt(12) f_s)``; a softer edge, the
+   error of the centroid on a linear ramp as wide as the record's edges
+   (:func:`edge_timing_error_samples`: 0 for a whole number of samples, a few hundredths of a
+   sample otherwise). That error is not random: the sample phase of pulse ``j`` is
+   ``frac(j P + phi)`` for ``P`` samples per pulse, so it repeats with the beat of the sample
+   clock and the shaft (every 4 turns at ``P = 4480.25``). Through every pulse it was a phase
+   modulation of every order ``h`` by ``2 pi h e_j / P`` rad at the beat's orders (0.25, 0.75,
+   1.75 ... for ``P = k + 1/4``: the sun's fractional orders of an 80/30/140 set). The fit
+   keeps only variations slower than about ``dof / (2 * revolutions)`` cycles per turn
+   (``ShaftAngle.angle_error_extent_orders``); each fitted instant is an average of about
+   ``n / dof`` pulses, so a white error would be reduced ``sqrt(n / dof)`` times and a
+   pattern at the beat's orders is removed. What remains is the pattern's slow part: a beat
+   slower than the record (``P`` within ``1/n`` of a whole number: the pulses then look like
+   a slightly different constant speed, which no record can tell apart) and the fit's
+   averaging of the rest. ``ShaftAngle.angle_error_rms_rad`` is its RMS about the record's
+   mean (a constant offset no order sees), propagated through the fit's linear map with the
+   record's own sample phases (16 clock offsets, fitted periods spread over their
+   uncertainty, about ``1/sqrt(n)`` sample over the record) plus the jitter as white errors.
 
-Timing accuracy: a smooth edge that spans at least two samples is located to 3e-4 sample or
-better (a ramp with hard corners, not band-limited, to 0.05 sample); an ideal one-sample step can
-only be located to +/- 0.5 sample, which at high orders is a phase
-jitter of ``order * 0.5 / samples_per_revolution`` revolutions.
+Timing accuracy of one edge: a smooth edge that spans at least two samples is located to 3e-4
+sample or better (a ramp with hard corners, not band-limited, to 0.05 sample); an ideal
+one-sample step only to +/- 0.5 sample (RMS 0.289), which the fit then averages (5).
 
 References
 ----------
