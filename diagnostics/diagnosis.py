@@ -83,6 +83,7 @@ from diagnostics.orders.tachometer import (
 from diagnostics.recordings.recording import Recording
 from diagnostics.report import (
     Attribution,
+    BaselineComparison,
     DiagnosisReport,
     KnownLineSummary,
     OrdersUsed,
@@ -318,13 +319,15 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     use_phase = base_tracked is not None and context.tachometer_locates_planets and \
         (baseline_context or context).tachometer_locates_planets and \
         tracked.speed_source == base_tracked.speed_source == "tachometer"
-    held = judge_held_members(analysis, base_analysis, use_phase, settings)
+    speed_ratio = None if base_tracked is None else tracked.mean_speed_hz / base_tracked.mean_speed_hz
+    held = judge_held_members(analysis, base_analysis, use_phase, settings, speed_ratio=speed_ratio)
+    warnings.extend(held.warnings)
     with _naming(recording.source):
         values = indicators(tracked, base_tracked, context.gearset)
     report = assemble_report(recording, tracked, context.gearset, analysis,
                              [*found.attributions, *held.attributions],
                              [*found.ambiguities, *held.ambiguities], warnings, values,
-                             [*found.unjudged, *held.unjudged])
+                             [*found.unjudged, *held.unjudged], held.comparison)
     return Diagnosis(report, analysis.families, tracked.signal)
 
 
@@ -761,13 +764,15 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
                     analysis: FamilyAnalysis, attributions: list[Attribution],
                     ambiguities: list[str], warnings: list[str],
                     indicator_values: dict[str, float],
-                    unjudged: list[tuple[str, str]] | None = None) -> DiagnosisReport:
+                    unjudged: list[tuple[str, str]] | None = None,
+                    baseline: BaselineComparison | None = None) -> DiagnosisReport:
     """Stage 8: the report, attributions ranked.
 
     Most confident first; among equally confident ones (a saturated p-value) the stronger
     evidence first: the top attribution is the member the spectrum shows most clearly.
     ``unjudged`` (member, reason) become the report's ``unjudged``; a healthy report with an
-    unjudged member says what its ``healthy`` covers (``healthy_qualification``).
+    unjudged member says what its ``healthy`` covers (``healthy_qualification``); ``baseline``
+    is the held member's comparison with the baseline record.
     """
     ranked = sorted(attributions, key=lambda a: (a.confidence, max(
         (e.snr_db for e in a.evidence), default=-math.inf)), reverse=True)
@@ -801,4 +806,4 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
         known_lines=tuple(KnownLineSummary(order=round(k.line.order, 6), label=k.line.label,
                                            source=k.line.source, amplitude=k.amplitude,
                                            snr_db=k.snr_db, explains=k.explains)
-                          for k in analysis.known))
+                          for k in analysis.known), baseline=baseline)

@@ -139,6 +139,34 @@ class UnjudgedMember(BaseModel):
     reason: str
 
 
+class BaselineComparison(BaseModel):
+    """The record's healthy-grid lines against its baseline's (the held member's judgement):
+    what was taken out as a common gain and slope, and what remained. An observation of the
+    operating point and the sensor, never a fault by itself."""
+
+    model_config = _FROZEN
+
+    #: ``|g|`` of the fitted model ``a_k = g (1 + s (h_k - H_m) / H_m) b_k`` of the record's
+    #: grid lines on the baseline's: how much louder (> 1) or quieter the record is.
+    gain_ratio: float
+    #: ``arg g`` (degrees): a constant phase offset between the two records' angles; None when
+    #: only magnitudes were compared (not both records have a once-per-turn carrier tachometer).
+    gain_phase_deg: float | None = None
+    #: ``s / H_m`` (``s`` real): the relative change of the gain per order away from the mesh order (a
+    #: speed difference moving the lines across the housing's transfer function).
+    slope_per_order: float = 0.0
+    #: The record's mean speed over the baseline's (None when one is unknown).
+    speed_ratio: float | None = None
+    #: Grid lines H_m + k compared (``|k| <= 2N + 2``).
+    lines_compared: int
+    #: RMS of what the gain and slope leave over the RMS of the fitted lines.
+    relative_change: float
+    #: Lines whose remaining change passed both thresholds (a run-out needs two).
+    changed_lines: int
+    #: Complex amplitudes compared (both records tachometer-tracked), else magnitudes.
+    phase_compared: bool = True
+
+
 class DiagnosisReport(BaseModel):
     """The report of ``sidebands diagnose --json`` and ``POST /v1/diagnoses``."""
 
@@ -163,3 +191,5 @@ class DiagnosisReport(BaseModel):
     healthy_qualification: str | None = None
     #: Lines of the rest of the machine in the analysed bands (declared in the gear-set file).
     known_lines: tuple[KnownLineSummary, ...] = ()
+    #: The comparison with the baseline record, whenever one was given and a member is held.
+    baseline: BaselineComparison | None = None

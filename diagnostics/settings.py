@@ -187,7 +187,7 @@ class DiagnosisSettings(BaseModel):
     #: A grid line changed when it moved by at least this fraction of the mesh line (-54 dB),
     #: whatever the noise: a guard against the small differences of load and speed between two
     #: records of a healthy gearbox (chosen with the method, not tuned on the benchmark)...
-    baseline_min_change: Fraction01 = 0.002
+    baseline_min_change: Fraction01 = 0.0003
     #: ...and by this many times the combined noise of the two records: the complex change of a
     #: noise-only line has |delta / sigma|^2 ~ Exp(1), so it passes 4.5 with exp(-20) = 2e-9.
     baseline_min_z: PositiveFloat = 4.5
@@ -195,6 +195,10 @@ class DiagnosisSettings(BaseModel):
     baseline_min_lines: PositiveInt = 2
     #: The SNR of a change is reported at most this high (a noise-free record's is infinite).
     baseline_snr_cap_db: PositiveFloat = 300.0
+    #: A record louder or quieter than its baseline by more than this fraction (the common gain
+    #: of their grid lines, taken out before the held member is judged) is noted in the
+    #: warnings: an observation of the load or the sensor's mounting, never a fault.
+    baseline_gain_note: Fraction01 = 0.1
 
     # --- long records (diagnostics.segmented) ------------------------------------------------
     #: A record longer than this many samples is diagnosed in segments of about this length, and

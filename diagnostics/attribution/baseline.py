@@ -1,9 +1,16 @@
-"""The held member against a baseline record: changes of the healthy grid lines.
+"""The held member against a baseline record: changes of the healthy grid lines' shape.
 
 A run-out of the held member (the ring with the ring fixed: ``H_r/c = 1``) modulates its meshes
 at whole carrier orders, so it moves no line to a new order: it can only show as a change of the
 grid lines ``H_m + k`` against a healthy record of the same gearbox at the same operating point.
 Without such a record the report says the member cannot be judged.
+
+Two healthy records of one gearbox are never quite alike: another load, a remounted sensor or
+another gain of the acquisition scales every line alike, and a speed a few per cent off moves the
+lines across the housing's transfer function, a gain that changes slowly over the band. A held
+member's run-out changes the *shape* of each planet's pass instead: the lines relative to each
+other. So the common gain and slope are fitted and taken out first (:func:`fit_common_gain`), and
+only what remains is judged.
 """
 
 from __future__ import annotations
@@ -11,39 +18,171 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from diagnostics.attribution.families import FamilyAnalysis
 from diagnostics.attribution.line_statistics import noise_probability
-from diagnostics.report import Attribution, Evidence
+from diagnostics.report import Attribution, BaselineComparison, Evidence
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 
 
 @dataclass(frozen=True)
-class BaselineChange:
-    """Grid lines that changed against the baseline record.
+class GainFit:
+    """The record's grid lines as the baseline's times a common gain and slope, and the rest.
 
-    ``lines``: the strongest changes as evidence; ``relative_change``: the RMS change of all the
-    lines compared over their RMS in the baseline; ``lines_compared``: how many were compared
-    (the number of chances noise had); ``changed``: enough lines changed to report a run-out.
+    The model of line ``k`` (order ``h_k``, offset ``u_k = (h_k - H_m) / H_m``) is
+    ``a_k = g (1 + s u_k) b_k + e_k`` (:func:`fit_common_gain`). ``gain`` is ``g`` (complex with
+    phases, real without), ``slope`` ``s`` (real: the slope of the transfer path's magnitude),
+    ``residual`` ``a_k - g (1 + s u_k) b_k``, ``z`` each residual over its own noise
+    (``z_k^2 ~ Exp(1)`` under noise alone, less the part the fit absorbed), ``fitted``
+    ``g (1 + s u_k) b_k``.
+    """
+
+    gain: complex
+    slope: float
+    residual: np.ndarray
+    z: np.ndarray
+    fitted: np.ndarray
+
+
+def _model(p: np.ndarray, b: np.ndarray, u: np.ndarray, complex_gain: bool
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """``g (1 + s u) b`` and its derivatives by the real parameters ``(Re g, [Im g,] s)``."""
+    g = complex(p[0], p[1]) if complex_gain else complex(p[0])
+    shape = (1.0 + p[-1] * u) * b
+    columns = [shape, 1j * shape] if complex_gain else [shape]
+    return g * shape, np.column_stack([*columns, g * u * b])
+
+
+def _line_variance(p: np.ndarray, u: np.ndarray, noise_a: float, noise_b: float,
+                   complex_gain: bool) -> np.ndarray:
+    """``Sigma_k = sigma_a^2 + |g (1 + s u_k)|^2 sigma_b^2``: the noise of a line's residual."""
+    g = complex(p[0], p[1]) if complex_gain else complex(p[0])
+    return np.maximum(noise_a ** 2 + np.abs(g * (1.0 + p[-1] * u)) ** 2 * noise_b ** 2, 1e-300)
+
+
+def _real(z: np.ndarray, complex_gain: bool) -> np.ndarray:
+    """Complex rows as their real and imaginary parts (magnitudes: the real part only)."""
+    return np.concatenate([z.real, z.imag]) if complex_gain else np.real(z)
+
+
+def fit_common_gain(a: np.ndarray, b: np.ndarray, offsets: np.ndarray, noise_a: float,
+                    noise_b: float, iterations: int = 6) -> GainFit:
+    """Fit a common gain ``g`` and slope ``s`` of the lines ``a`` on ``b``, and judge the rest.
+
+    The model is ``a_k = g (1 + s u_k) b_k + e_k``, ``u_k = (h_k - H_m) / H_m``: ``g`` a common
+    gain (another load, a remounted sensor; complex for complex amplitudes, where its phase is a
+    constant offset between the records' angles), ``s`` a real slope over the band (a speed a
+    few per cent off moves the lines across the magnitude of the housing's transfer function).
+    The slope is real on purpose: a phase slope across the lines (``Im s``) is what a held
+    member's run-out makes (the odd part of its modulation across each planet's pass), and is
+    left to be judged.
+
+    The noise of ``e_k`` is that of ``a_k`` and that of ``b_k`` carried through the gain:
+    ``Sigma_k = sigma_a^2 + |g (1 + s u_k)|^2 sigma_b^2`` (errors in the regressor, to first
+    order: the lines that carry the fit stand far above the noise). The real parameters
+    ``p = (Re g, Im g, s)`` (magnitudes: ``(g, s)``) minimise ``sum |e_k|^2 / Sigma_k``
+    (Gauss-Newton from ``g = 1, s = 0``, the weights updated each step). With ``J`` the model's
+    derivatives in real rows scaled by ``1 / sqrt(Sigma)`` (each real part of the scaled noise
+    has variance 1/2), ``C = (J^T J)^-1 / 2`` is the parameters' covariance, and line ``k``'s
+    residual (two real parts) has the covariance ``V_k = (Sigma_k / 2) I - G_k C G_k^T``
+    (``G_k`` its unscaled rows of the derivatives): the fitted parameters' uncertainty carried to
+    the line. Its statistic ``z_k^2 = r_k^T V_k^-1 r_k / 2`` is then ``Exp(1)`` (half a
+    chi-square of 2 dof) under complex Gaussian noise, whatever share of the line the fit took:
+    the designed false-alarm rate ``exp(-z^2)`` of one line holds for the residual too. For
+    magnitudes (one real part, ``r_k^2 / V_k`` chi-square of 1 dof) ``P(z_k > z) = erfc(z)``,
+    under ``exp(-z^2)``: the same bound.
+
+    Parameters
+    ----------
+    a, b : ndarray
+        The record's and the baseline's line amplitudes (complex, or real magnitudes).
+    offsets : ndarray
+        ``u_k = (h_k - H_m) / H_m`` of each line.
+    noise_a, noise_b : float
+        The complex noise standard deviation of one line of each record (``sqrt(E|e|^2)``,
+        signal units).
+    iterations : int
+        Gauss-Newton steps.
+    """
+    a, b, u = np.asarray(a), np.asarray(b), np.asarray(offsets, dtype=float)
+    complex_gain = np.iscomplexobj(a) or np.iscomplexobj(b)
+    p = np.array([1.0, 0.0, 0.0] if complex_gain else [1.0, 0.0])
+    for _ in range(max(iterations, 1)):
+        fitted, jac = _model(p, b, u, complex_gain)
+        sigma2 = _line_variance(p, u, noise_a, noise_b, complex_gain)
+        scale = 1.0 / np.sqrt(sigma2)
+        step = np.linalg.lstsq(_real(scale[:, None] * jac, complex_gain),
+                               _real(scale * (a - fitted), complex_gain), rcond=None)[0]
+        p = p + step
+    fitted, jac = _model(p, b, u, complex_gain)
+    gain = complex(p[0], p[1]) if complex_gain else complex(p[0])
+    sigma2 = _line_variance(p, u, noise_a, noise_b, complex_gain)
+    j = _real(jac / np.sqrt(sigma2)[:, None], complex_gain)
+    cov = np.linalg.pinv(j.T @ j) / 2.0
+    residual = a - fitted
+    return GainFit(gain, float(p[-1]), residual,
+                   _line_z(residual, jac, cov, sigma2, complex_gain), fitted)
+
+
+def _line_z(residual: np.ndarray, jac: np.ndarray, cov: np.ndarray, sigma2: np.ndarray,
+            complex_gain: bool) -> np.ndarray:
+    """``z_k = sqrt(r_k^T V_k^-1 r_k / 2)`` with ``V_k = (Sigma_k / 2) I - G_k C G_k^T``."""
+    z = np.empty(residual.size)
+    for k in range(residual.size):
+        rows = np.vstack([jac[k].real, jac[k].imag]) if complex_gain else jac[k].real[None, :]
+        r = np.array([residual[k].real, residual[k].imag]) if complex_gain \
+            else np.array([residual[k].real])
+        v = 0.5 * sigma2[k] * np.eye(r.size) - rows @ cov @ rows.T
+        # A line the fit takes whole (a single strong line) keeps no dof of its own: guard.
+        v += 1e-12 * sigma2[k] * np.eye(r.size)
+        z[k] = math.sqrt(max(float(r @ np.linalg.solve(v, r)) / 2.0, 0.0))
+    return z
+
+
+@dataclass(frozen=True)
+class BaselineChange:
+    """Grid lines that changed against the baseline record once the common gain is out.
+
+    ``lines``: the strongest changes as evidence; ``relative_change``: the RMS residual of all
+    the lines compared over the RMS of the fitted lines; ``lines_compared``: how many were
+    compared (the number of chances noise had); ``changed``: enough lines changed to report a
+    run-out; ``fit``: the gain and slope taken out; ``changed_lines``: how many lines changed.
     """
 
     lines: tuple[Evidence, ...]
     relative_change: float
     changed: bool
     lines_compared: int = 0
+    fit: GainFit | None = None
+    changed_lines: int = 0
+
+
+def grid_lines(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEFAULT_SETTINGS
+               ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The grid lines ``H_m + k``, ``|k| <=`` :meth:`~diagnostics.settings.DiagnosisSettings.
+    max_shift`, of a record: their orders, complex peak amplitudes ``2 X / M`` (signal units) and
+    the complex noise standard deviation of one line (``2 sigma_bin / M``)."""
+    fit, mesh_order = analysis.fit, analysis.orders.mesh
+    span = settings.max_shift(analysis.orders.n_planets)
+    m, r = fit.transform_length, fit.revolutions
+    orders = np.arange(math.ceil(mesh_order - span), math.floor(mesh_order + span) + 1)
+    return orders, 2.0 * fit.dft[orders * r] / m, 2.0 * fit.harmonics[1].bin_noise / m
 
 
 def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_label: str,
                     use_phase: bool = True,
                     settings: DiagnosisSettings = DEFAULT_SETTINGS) -> BaselineChange:
-    """Compare the healthy-grid lines ``H_m + k`` of a record with those of its baseline.
+    """Compare the shape of the healthy-grid lines ``H_m + k`` of a record with its baseline's.
 
-    The lines within the planet-pass spread (``|k| <=``
-    :meth:`~diagnostics.settings.DiagnosisSettings.max_shift`) are compared. A line counts as
-    changed when it moved by at least ``baseline_min_change`` of the mesh line and
-    ``baseline_min_z`` times the combined noise of the two records. With a tachometer on both
-    records (``use_phase``) the complex amplitudes are compared: the carrier angle fixes the phase
-    of every grid line (the gear train is a rigid kinematic chain), and a modulation in quadrature
-    with a line changes its phase more than its magnitude.
+    The lines within the planet-pass spread (:func:`grid_lines`) are fitted as the baseline's
+    times a common gain and slope (:func:`fit_common_gain`); a line counts as changed when its
+    residual is at least ``baseline_min_change`` of the mesh line and ``baseline_min_z`` times
+    its own standard deviation under noise (the two records' noise less what the fit absorbed).
+    With a tachometer on both records (``use_phase``) the complex amplitudes are compared: the
+    carrier angle fixes the phase of every grid line (the gear train is a rigid kinematic
+    chain), and a modulation in quadrature with a line changes its phase more than its
+    magnitude; the gain is then complex (a constant phase offset between the records' angles).
 
     Parameters
     ----------
@@ -55,58 +194,90 @@ def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_lab
         Compare complex amplitudes (both records order-tracked from a tachometer).
     settings : DiagnosisSettings
     """
-    a_fit, b_fit = record.fit, baseline.fit
     mesh_order = record.orders.mesh
-    span = settings.max_shift(record.orders.n_planets)
-    m_a, m_b = a_fit.transform_length, b_fit.transform_length
-    r_a, r_b = a_fit.revolutions, b_fit.revolutions
-    noise = math.hypot(a_fit.harmonics[1].bin_noise / m_a, b_fit.harmonics[1].bin_noise / m_b)
-    sigma = 2.0 * noise
-    lines, moved, total, compared = [], 0.0, 0.0, 0
-    for h in range(math.ceil(mesh_order - span), math.floor(mesh_order + span) + 1):
-        a = 2.0 * a_fit.dft[h * r_a] / m_a
-        b = 2.0 * b_fit.dft[h * r_b] / m_b
-        compared += 1
-        total += abs(b) ** 2
-        delta = abs(a - b) if use_phase else abs(abs(a) - abs(b))
-        moved += delta * delta
-        if (delta >= settings.baseline_min_change * a_fit.mesh_amplitude
-                and delta >= settings.baseline_min_z * sigma):
-            snr = 20.0 * math.log10(delta / max(sigma, 1e-300))
-            sign = "+" if h >= mesh_order else "-"
-            lines.append(Evidence(order=float(h), family=f"change of H_m {sign} "
-                                  f"{abs(h - mesh_order):g} ({member_label} run-out)",
-                                  amplitude=delta,
-                                  snr_db=round(min(snr, settings.baseline_snr_cap_db), 2),
-                                  kind="baseline-change"))
-    rel = math.sqrt(moved / total) if total > 0 else 0.0
+    orders, a, noise_a = grid_lines(record, settings)
+    _, b, noise_b = grid_lines(baseline, settings)
+    if not use_phase:
+        a, b = np.abs(a), np.abs(b)
+    fit = fit_common_gain(a, b, (orders - mesh_order) / mesh_order, noise_a, noise_b)
+    delta = np.abs(fit.residual)
+    z = fit.z
+    changed = (delta >= settings.baseline_min_change * record.fit.mesh_amplitude) & \
+        (z >= settings.baseline_min_z)
+    lines = []
+    for h, d, zk in zip(orders[changed], delta[changed], z[changed], strict=True):
+        sign = "+" if h >= mesh_order else "-"
+        snr = 20.0 * math.log10(max(zk, 1e-300))
+        lines.append(Evidence(order=float(h), family=f"change of H_m {sign} "
+                              f"{abs(h - mesh_order):g} ({member_label} run-out)",
+                              amplitude=float(d),
+                              snr_db=round(min(snr, settings.baseline_snr_cap_db), 2),
+                              kind="baseline-change"))
+    total = float(np.sum(np.abs(fit.fitted) ** 2))
+    rel = math.sqrt(float(np.sum(delta ** 2)) / total) if total > 0 else 0.0
     strongest = sorted(lines, key=lambda e: e.snr_db, reverse=True)[:settings.evidence_lines]
     return BaselineChange(tuple(strongest), rel, len(lines) >= settings.baseline_min_lines,
-                          compared)
+                          int(orders.size), fit, len(lines))
+
+
+def comparison_summary(change: BaselineChange, mesh_order: float, use_phase: bool,
+                       speed_ratio: float | None = None) -> BaselineComparison:
+    """The report's account of the comparison (:class:`~diagnostics.report.BaselineComparison`)."""
+    fit = change.fit
+    gain = fit.gain if fit is not None else 1.0 + 0j
+    slope = fit.slope if fit is not None else 0.0
+    return BaselineComparison(
+        gain_ratio=round(abs(gain), 6),
+        gain_phase_deg=round(math.degrees(math.atan2(gain.imag, gain.real)), 4) if use_phase
+        else None,
+        slope_per_order=round(slope / mesh_order, 8),
+        speed_ratio=round(speed_ratio, 6) if speed_ratio is not None and math.isfinite(speed_ratio)
+        else None,
+        lines_compared=change.lines_compared, relative_change=round(change.relative_change, 8),
+        changed_lines=change.changed_lines, phase_compared=use_phase)
+
+
+def gain_warning(comparison: BaselineComparison,
+                 settings: DiagnosisSettings = DEFAULT_SETTINGS) -> str | None:
+    """A note when the record is louder or quieter than its baseline by more than
+    ``baseline_gain_note``: an observation of the operating point or the sensor, never a fault."""
+    g = comparison.gain_ratio
+    if abs(g - 1.0) <= settings.baseline_gain_note:
+        return None
+    louder = "louder" if g > 1.0 else "quieter"
+    return (f"the record is {100 * abs(g - 1.0):.1f} % {louder} than its baseline: another load "
+            "or a remounted sensor; taken out before the held member is judged")
 
 
 @dataclass(frozen=True)
 class HeldMemberJudgement:
     """The held members' attributions (against a baseline) and what could not be judged
-    (``unjudged``: member and reason, for the report's field of that name)."""
+    (``unjudged``: member and reason, for the report's field of that name); ``comparison``:
+    the baseline comparison for the report (None without a baseline or a held member),
+    ``warnings``: its notes (a gain well away from 1)."""
 
     attributions: tuple[Attribution, ...]
     ambiguities: tuple[str, ...]
     unjudged: tuple[tuple[str, str], ...] = ()
+    comparison: BaselineComparison | None = None
+    warnings: tuple[str, ...] = ()
 
 
 def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
                        use_phase: bool = True,
-                       settings: DiagnosisSettings = DEFAULT_SETTINGS) -> HeldMemberJudgement:
+                       settings: DiagnosisSettings = DEFAULT_SETTINGS, *,
+                       speed_ratio: float | None = None) -> HeldMemberJudgement:
     """Each held member: a baseline-change attribution, or the statement that it cannot be judged.
 
     The confidence of a change is one minus the chance that noise gives its strongest changed
     line among all the lines compared (:func:`~diagnostics.attribution.line_statistics.
-    noise_probability`).
+    noise_probability`). ``speed_ratio`` (the record's mean speed over the baseline's) is only
+    reported.
     """
     attributions: list[Attribution] = []
     ambiguities: list[str] = []
     unjudged: list[tuple[str, str]] = []
+    comparison, notes = None, []
     for m in record.orders.held:
         if baseline is None:
             ambiguities.append(
@@ -118,10 +289,14 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
                                 "record of the same gearbox would judge it"))
             continue
         change = baseline_change(record, baseline, m, use_phase, settings)
+        if comparison is None:
+            comparison = comparison_summary(change, record.orders.mesh, use_phase, speed_ratio)
+            notes = [n for n in (gain_warning(comparison, settings),) if n]
         if change.changed:
             strongest = max(e.snr_db for e in change.lines)
             confidence = 1.0 - noise_probability(strongest, change.lines_compared)
             attributions.append(Attribution(
                 source=m, planet=None, confidence=round(confidence, 4), modulation="am",
                 evidence=change.lines, method="baseline-change"))
-    return HeldMemberJudgement(tuple(attributions), tuple(ambiguities), tuple(unjudged))
+    return HeldMemberJudgement(tuple(attributions), tuple(ambiguities), tuple(unjudged),
+                               comparison, tuple(notes))

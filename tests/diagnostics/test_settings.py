@@ -57,6 +57,7 @@ INVALID: dict[str, object] = {
     "baseline_min_z": 0.0,
     "baseline_min_lines": 0,
     "baseline_snr_cap_db": 0.0,
+    "baseline_gain_note": 1.0,                  # a fraction
     "max_segment_samples": 1000,
     "speed_note_tolerance": 1.5,                # a fraction
     "tachometer_speed_tolerance": -0.1,
