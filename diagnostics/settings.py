@@ -184,12 +184,16 @@ class DiagnosisSettings(BaseModel):
     fm_fraction_fm: Fraction01 = 0.7
 
     # --- baseline comparison of the held member (diagnostics.attribution.baseline) ------------
-    #: A grid line changed when it moved by at least this fraction of the mesh line (-54 dB),
-    #: whatever the noise: a guard against the small differences of load and speed between two
-    #: records of a healthy gearbox (chosen with the method, not tuned on the benchmark)...
-    baseline_min_change: Fraction01 = 0.0003
-    #: ...and by this many times the combined noise of the two records: the complex change of a
-    #: noise-only line has |delta / sigma|^2 ~ Exp(1), so it passes 4.5 with exp(-20) = 2e-9.
+    #: A grid line changed when what the common gain and slope leave of its change is at least
+    #: this fraction of the mesh line (-72 dB), whatever the noise: a guard against the
+    #: second-order differences of two healthy records the fit cannot take out (between
+    #: simulated healthy records 1-5 % apart in speed and 20 % in load at most 1.6e-4, on small
+    #: lines of the dynamic response at H_m +/- 2 and +/- 6); a held ring's change of shape
+    #: reaches it from about 10 um (3.5e-4 per 10 um on the planet-pass lines next to the mesh)...
+    baseline_min_change: Fraction01 = 0.00025
+    #: ...and by this many times its own noise (the two records' noise less the part the fitted
+    #: gain and slope absorbed): the studentised residual of a noise-only line has
+    #: z^2 ~ Exp(1), so it passes 4.5 with exp(-20) = 2e-9.
     baseline_min_z: PositiveFloat = 4.5
     #: Changed lines needed to report a held member's run-out: one line can move with the load.
     baseline_min_lines: PositiveInt = 2

@@ -171,9 +171,14 @@ def test_held_member_runout_cannot_be_judged_without_a_baseline() -> None:
 
 
 def test_held_member_runout_is_found_against_a_baseline() -> None:
-    """Against a healthy record of the same gearbox the ring run-out shows as changed grid lines."""
-    baseline = noisy(clean_record("paper"), seed=99)
-    report = run("paper", (fault("ring"),), baseline=baseline)
+    """Against a healthy record of the same gearbox the ring run-out shows as changed grid lines.
+
+    Both at 50 dB: most of a 20 um held-ring run-out's change is 0.4 % of every line alike, no
+    different from another load, and taken out; its change of the lines' shape (7e-4 of the mesh
+    line) is under the line noise of a 30 dB record."""
+    snr = 10 ** (-50 / 20)
+    baseline = noisy(clean_record("paper"), seed=99, snr=snr)
+    report = run("paper", (fault("ring"),), baseline=baseline, snr=snr)
     assert sources(report) == ["ring"]
     assert report.attributions[0].method == "baseline-change"
 
