@@ -243,6 +243,10 @@ class TrackedRecord:
     #: How the speed was obtained: "tachometer", "declared", "refined from the mesh lines",
     #: "tracked from the mesh line of order ...".
     speed_method: str = ""
+    #: RMS residual error of the angle (rad of the reference shaft; 0: not known), which spreads
+    #: strong lines over their neighbours (:func:`~diagnostics.attribution.families.
+    #: spreading_power`).
+    angle_error_rms_rad: float = 0.0
 
 
 # --------------------------------------------------------------------------------------------
@@ -293,7 +297,8 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
         known = machine_lines(tracked, context)
         check_machine(tracked, context.gearset, recording.source, settings, recording, known)
         warnings = [*tracked.warnings, *length_warnings]
-        analysis = family_evidence(tracked.signal, orders, settings, known)
+        analysis = family_evidence(tracked.signal, orders, settings, known,
+                                   angle_error_rms_rad=tracked.angle_error_rms_rad)
         found = attribute(analysis, tracked, context, settings)
     base_tracked, base_analysis = None, None
     if baseline is not None:
@@ -312,8 +317,9 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
                                  baseline.source) from exc
             check_same_speed(tracked, base_tracked, settings, baseline.source)
             if orders.held:
-                base_analysis = family_evidence(base_tracked.signal, orders, settings,
-                                                base_known)
+                base_analysis = family_evidence(
+                    base_tracked.signal, orders, settings, base_known,
+                    angle_error_rms_rad=base_tracked.angle_error_rms_rad)
         warnings.extend(f"baseline: {n}" for n in base_tracked.warnings)
     use_phase = base_tracked is not None and context.tachometer_locates_planets and \
         (baseline_context or context).tachometer_locates_planets and \
@@ -559,7 +565,8 @@ def track_orders(recording: Recording, angle: ShaftAngle, gearset: GearSet,
                          t0=recording.start_time_s, upsample=settings.tracking_upsample)
     clip = clipping_warning(x, settings)
     return TrackedRecord(signal, angle.source, (*angle.warnings, *([clip] if clip else [])),
-                         angle.mean_speed_hz, angle.method or angle.source)
+                         angle.mean_speed_hz, angle.method or angle.source,
+                         getattr(angle, "angle_error_rms_rad", 0.0))
 
 
 def _check_not_constant(x: np.ndarray, source: str | None) -> None:

@@ -125,6 +125,16 @@ class DiagnosisSettings(BaseModel):
     #: No line is judged against a floor below this fraction of the mesh line (-90 dB): the
     #: spurious-free range of a good 24-bit acquisition and of the order tracking.
     dynamic_range: Fraction01 = 3e-5
+    #: What a detected family explains of every line of a weaker member in its mesh harmonic's
+    #: band, as a fraction of the power of its significant lines there (-40 dB): the products
+    #: its fit leaves (AM x FM, planet-pass windows that are not Hann, drift of amplitude and
+    #: speed, the dynamics' coupling of one gear's modulation into the others' meshes). Measured
+    #: on strong single faults of the simulator (both gear sets of the dataset spec, sun and
+    #: planet run-outs of 20-30 um, 24 records): the other member's lines standing 6 dB or more
+    #: over the noise reached -45.9 dB of the faulty family's power (most -55 to -85 dB); -40 dB
+    #: keeps 6 dB over the largest, and a second fault whose lines are within 27 dB of the first
+    #: family's power still stands 13 dB clear of it.
+    intermodulation_floor: Fraction01 = 1e-4
 
     # --- detection of a family (diagnostics.attribution.families.detection) ------------------
     #: One first-order line this far above its local floor detects the family: under Rayleigh

@@ -75,15 +75,19 @@ Steps 4-5 (planet and AM/FM) are :mod:`diagnostics.attribution.planet_separation
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from diagnostics.attribution.line_fit import LineFit, fit_lines
 from diagnostics.attribution.line_statistics import (
+    drift_leakage,
     exp_equivalent_db,
+    log10_noise_probability,
     noise_probability,
+    phase_noise_spread,
+    top_sum_log_survival,
     top_sum_survival,
 )
 from diagnostics.kinematics import GearSet
@@ -166,10 +170,13 @@ class Candidate:
 class LineReading:
     """A fitted candidate line; ``shared`` when another member has a line within half a bin.
 
-    ``snr_db`` is the measured ``20 log10(amplitude / noise)``; ``noise_dof`` the complex degrees
-    of freedom of that noise estimate; ``column`` the fitted line it was read from (harmonic,
-    column); ``plausible`` whether the line can be a run-out's evidence at all (module
-    docstring); ``explained_by`` the known line of the machine it is (then never plausible).
+    ``snr_db`` is ``20 log10(amplitude / floor)``, the floor the larger of the local residual
+    noise and the square root of ``spreading`` (what stronger lines near it explain, squared
+    peak amplitude: :func:`spreading_power`); ``noise_dof`` the complex degrees of freedom of
+    the noise estimate (``inf`` when the spreading or the resolution floor rules: a model, not
+    an estimate); ``column`` the fitted line it was read from (harmonic, column);
+    ``plausible`` whether the line can be a run-out's evidence at all (module docstring);
+    ``explained_by`` the known line of the machine it is (then never plausible).
     """
 
     candidate: Candidate
@@ -181,6 +188,15 @@ class LineReading:
     column: tuple[int, int] | None = None
     plausible: bool = True
     explained_by: str | None = None
+    spreading: float = 0.0
+
+    @property
+    def unexplained_margin_db(self) -> float | None:
+        """``10 log10(amplitude^2 / spreading)``: how far the line stands above what stronger
+        lines explain of it (dB; None when nothing explains any of it)."""
+        if self.spreading <= 0.0:
+            return None
+        return 10.0 * math.log10(max(self.amplitude, 1e-300) ** 2 / self.spreading)
 
     @property
     def detection_db(self) -> float:
@@ -209,6 +225,15 @@ class FamilyEvidence:
     whether lines no other member shares detect it (:func:`detection`); ``rule`` the detection
     rule that fired (:func:`detection_rule`), ``detecting`` the lines it rested on and ``summed``
     the energy detector's figure when that rule fired.
+
+    Raw statistics for a calibration (never saturated): ``log10_p_noise`` is ``log10`` of the
+    chance that noise explains the family (``p_noise`` is its value, which rounds to 0 for
+    any clear family), computed in log space; ``unexplained_margin_db`` the detecting lines'
+    power over what stronger lines explain of them (:attr:`LineReading.unexplained_margin_db`
+    of their sums; None when nothing explains any of it). ``explained_by_family`` names the
+    stronger detected member whose family explains this one's lines when they stand out of
+    the local noise (``detected_locally``) but not above that family's spreading (rule 2 of
+    the module docstring): such a family is not detected.
     """
 
     member: str
@@ -223,6 +248,10 @@ class FamilyEvidence:
     rule: str | None = None
     detecting: tuple[LineReading, ...] = ()
     summed: SummedPower | None = None
+    log10_p_noise: float = 0.0
+    unexplained_margin_db: float | None = None
+    detected_locally: bool = False
+    explained_by_family: str | None = None
 
     @property
     def strongest_snr_db(self) -> float | None:
@@ -337,7 +366,8 @@ class _Band:
 
 def family_evidence(signal: AngleSignal, orders: MemberOrders,
                     settings: DiagnosisSettings = DEFAULT_SETTINGS,
-                    known: Sequence[KnownLine] = ()) -> FamilyAnalysis:
+                    known: Sequence[KnownLine] = (), *,
+                    angle_error_rms_rad: float = 0.0) -> FamilyAnalysis:
     """Steps 1-3 for every member: fitted lines, their SNR, detection and its p-value.
 
     Parameters
@@ -350,6 +380,10 @@ def family_evidence(signal: AngleSignal, orders: MemberOrders,
     known : sequence of KnownLine, optional
         Lines the rest of the machine makes (:func:`diagnostics.known_lines.known_lines`): fitted,
         labelled and never evidence.
+    angle_error_rms_rad : float, optional
+        RMS residual error of the angle the record was tracked on (rad of the reference shaft;
+        0: none known), which spreads every strong line over its neighbours
+        (:func:`spreading_power`).
 
     Returns
     -------
@@ -384,11 +418,108 @@ def family_evidence(signal: AngleSignal, orders: MemberOrders,
     fit = SpectrumFit(dft, {ell: b.fit for ell, b in bands.items()}, mesh_amp, revolutions,
                       present)
     n_tested = sum(b.fit.orders.size for b in bands.values())
-    families = {member: _member_family(member, lines, orders, bands, fit, span, n_tested,
-                                       len(cands), settings, known)
-                for member, lines in cands.items()}
+    spread = {ell: _band_spreading(b, dft, revolutions, m, angle_error_rms_rad, settings)
+              for ell, b in bands.items()}
+
+    def family(member: str, explaining: Sequence[FamilyEvidence] = ()) -> FamilyEvidence:
+        # Rule (c): a stronger detected family explains rho of its band's power in every line.
+        extra = {ell: settings.intermodulation_floor * sum(
+            r.amplitude**2 for f in explaining for r in f.significant if r.candidate.harmonic == ell)
+            for ell in bands}
+        return _member_family(member, cands[member], orders, bands, fit, span, n_tested,
+                              len(cands), settings, known,
+                              {ell: spread[ell] + extra[ell] for ell in bands})
+
+    families = explained_families({member: family(member) for member in cands}, family)
     return FamilyAnalysis(families, fit, orders,
                           _known_readings(known, families, bands, fit, orders, span, settings))
+
+
+def explained_families(families: dict[str, FamilyEvidence],
+                       rejudge: Callable[[str, Sequence[FamilyEvidence]], FamilyEvidence],
+                       ) -> dict[str, FamilyEvidence]:
+    """Rule 2 (module docstring): each family judged against what the stronger detected
+    families explain of it.
+
+    The families are taken strongest first (detected before not, then by the power of their
+    significant lines); the first keeps its readings, each next one is read again
+    (``rejudge(member, explaining)``) with the intermodulation floor of the detected families
+    before it, and joins them when it is still detected. A family detected on its local floor
+    but not so names the strongest of them in ``explained_by_family``.
+    """
+    order = sorted(families.values(), key=lambda f: (f.detected, f.energy_ratio), reverse=True)
+    accepted: list[FamilyEvidence] = []
+    out = dict(families)
+    for f in order:
+        if accepted:
+            again = rejudge(f.member, tuple(accepted))
+            out[f.member] = replace(again, detected_locally=f.detected, explained_by_family=(
+                accepted[0].member if f.detected and not again.detected else None))
+        else:
+            out[f.member] = replace(f, detected_locally=f.detected)
+        if out[f.member].detected:
+            accepted.append(out[f.member])
+    return {m: out[m] for m in families}
+
+
+def spreading_power(orders: np.ndarray, amplitudes: np.ndarray, strong_orders: np.ndarray,
+                    strong_amplitudes: np.ndarray, angle_error_rms_rad: float, revolutions: int,
+                    half_width: float) -> np.ndarray:
+    """Power (squared peak amplitude) that the stronger lines near each line explain of it.
+
+    For line ``j`` the sum over every line ``i`` at most ``half_width`` orders away (the noise
+    window) and stronger than it of the angle error's spreading
+    (:func:`~diagnostics.attribution.line_statistics.phase_noise_spread`, over the window's
+    ``2 w R`` bins) and of its drift leakage ``d = R |o_i - o_j|`` bins away
+    (:func:`~diagnostics.attribution.line_statistics.drift_leakage`):
+
+        E_j = sum_{i: 0 < |o_i - o_j| <= w, A_i > A_j}
+              A_i^2 [h_i^2 sigma^2 / (2 w R) + sin^2(pi delta_i) / (pi^2 d_ij^2)],
+        delta_i = h_i sqrt(3) sigma / pi.
+
+    Parameters
+    ----------
+    orders, amplitudes : ndarray
+        The lines judged: orders and peak amplitudes.
+    strong_orders, strong_amplitudes : ndarray
+        Every line that may explain them (fitted lines and grid lines).
+    angle_error_rms_rad : float
+        ``sigma``, rad of the reference shaft (0: nothing spreads).
+    revolutions : int
+        ``R``.
+    half_width : float
+        ``w``, orders.
+    """
+    o = np.asarray(orders, dtype=float)
+    out = np.zeros(o.size)
+    if angle_error_rms_rad <= 0.0 or o.size == 0 or np.size(strong_orders) == 0:
+        return out
+    so = np.asarray(strong_orders, dtype=float)
+    sa = np.asarray(strong_amplitudes, dtype=float)
+    gap = so[None, :] - o[:, None]
+    near = (np.abs(gap) <= half_width) & (np.abs(gap) * revolutions > 1e-9) & \
+        (sa[None, :] > np.asarray(amplitudes, dtype=float)[:, None])
+    per_line = phase_noise_spread(sa, so, angle_error_rms_rad, 2.0 * half_width * revolutions)
+    leak = drift_leakage(np.broadcast_to(sa, gap.shape), np.broadcast_to(so, gap.shape),
+                         angle_error_rms_rad, gap * revolutions)
+    return np.where(near, per_line[None, :] + leak, 0.0).sum(axis=1)
+
+
+def _band_spreading(band: _Band, dft: np.ndarray, revolutions: int, n_samples: int,
+                    angle_error_rms_rad: float, settings: DiagnosisSettings) -> np.ndarray:
+    """:func:`spreading_power` for every fitted column of a band, from its other columns and
+    the whole-order (grid) lines within the noise window."""
+    fit = band.fit
+    cols = np.asarray(fit.orders, dtype=float)
+    if angle_error_rms_rad <= 0.0 or cols.size == 0:
+        return np.zeros(cols.size)
+    amps = 2.0 * np.abs(fit.coefficients)
+    w = settings.noise_window_orders
+    whole = np.arange(math.ceil(cols.min() - w), math.floor(cols.max() + w) + 1)
+    whole = whole[(whole > 0) & (whole * revolutions < dft.size)]
+    grid_amps = 2.0 * np.abs(dft[(whole * revolutions).astype(int)]) / n_samples
+    return spreading_power(cols, amps, np.r_[cols, whole], np.r_[amps, grid_amps],
+                           angle_error_rms_rad, revolutions, w)
 
 
 def _fitted_known(known: Sequence[KnownLine], band: tuple[float, float], orders: MemberOrders,
@@ -486,8 +617,10 @@ def _fit_band(dft: np.ndarray, revolutions: int, n_samples: int,
 def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
                    bands: dict[int, _Band], fit: SpectrumFit, span: float, n_tested: int,
                    n_members: int, settings: DiagnosisSettings,
-                   known: Sequence[KnownLine] = ()) -> FamilyEvidence:
-    """One member's readings, detection and the chance that noise explains them."""
+                   known: Sequence[KnownLine] = (),
+                   spreading: Mapping[int, np.ndarray] | None = None) -> FamilyEvidence:
+    """One member's readings, detection and the chance that noise explains them; ``spreading``
+    is the power stronger lines explain of each fitted column (harmonic -> per column)."""
     judgeable = member not in orders.held and bool(lines)
     floor = settings.dynamic_range * fit.mesh_amplitude
     reach = settings.plausible_shift_per_planet * orders.n_planets
@@ -498,7 +631,10 @@ def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
         plausible = (abs(c.shift) <= reach or not orders.rotating_carrier) and \
             fit.mesh_present.get(c.harmonic, True)
         explained = _explained_by(c.order, known, settings.merge_bins / fit.revolutions)
-        r = _reading(c, bands[c.harmonic], floor, plausible and explained is None, explained)
+        j = bands[c.harmonic].column_of[(c.member, round(c.order, 9))]
+        explainable = 0.0 if spreading is None else float(spreading[c.harmonic][j])
+        r = _reading(c, bands[c.harmonic], floor, plausible and explained is None, explained,
+                     explainable)
         # Two candidates in one fitted column are one line of this record: read it once.
         old = by_column.get(r.column)
         if old is None or (c.n, abs(c.shift)) < (old.candidate.n, abs(old.candidate.shift)):
@@ -514,7 +650,13 @@ def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
     first = [r for r in usable if r.candidate.n == 1]
     summed = summed_power(first, settings)
     p_energy = min(1.0, n_members * summed.p_noise)
+    log10_p = min(log10_noise_probability(strongest, max(n_tested, 1)),
+                  math.log10(n_members) + summed_log10_p_noise(first, settings), 0.0)
     rule = detection_rule(usable, settings) if judgeable else None
+    detecting = detecting_lines(usable, rule, settings)
+    explained_power = sum(r.spreading for r in detecting)
+    margin = None if explained_power <= 0.0 else 10.0 * math.log10(
+        max(sum(r.amplitude**2 for r in detecting), 1e-300) / explained_power)
     mesh_amp = fit.mesh_amplitude
     return FamilyEvidence(
         member=member, member_order=orders.members[member], readings=tuple(readings),
@@ -523,23 +665,27 @@ def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
         significant=significant,
         detected_on_its_own=judgeable and detection([r for r in usable if not r.shared],
                                                     settings),
-        rule=rule, detecting=detecting_lines(usable, rule, settings),
-        summed=summed if rule == "summed power" else None)
+        rule=rule, detecting=detecting,
+        summed=summed if rule == "summed power" else None, log10_p_noise=log10_p,
+        unexplained_margin_db=margin)
 
 
 def _reading(c: Candidate, band: _Band, floor: float, plausible: bool = True,
-             explained_by: str | None = None) -> LineReading:
-    """A candidate's fitted amplitude and its SNR against the larger of its local noise and the
-    resolution floor, which inflates with the line's collinearity, as noise would."""
+             explained_by: str | None = None, spreading: float = 0.0) -> LineReading:
+    """A candidate's fitted amplitude and its SNR against the largest of its local noise, the
+    resolution floor (which inflates with the line's collinearity, as noise would) and the
+    ``spreading`` of stronger lines (squared peak amplitude, :func:`spreading_power`)."""
     j = band.column_of[(c.member, round(c.order, 9))]
     fit = band.fit
     amp = 2.0 * abs(fit.coefficients[j])
     inflation = 1.0 if fit.inflation is None else float(fit.inflation[j])
     estimated = 2.0 * fit.std[j]
-    sigma = max(estimated, floor * math.sqrt(inflation))
-    # The noise is an estimate (F-distributed ratio) unless the fixed resolution floor rules.
+    model = max(floor * math.sqrt(inflation), math.sqrt(max(spreading, 0.0)))
+    sigma = max(estimated, model)
+    # The noise is an estimate (F-distributed ratio) unless a model floor (the resolution floor
+    # or what stronger lines explain) rules.
     dof = math.inf
-    if fit.noise_dof is not None and estimated >= floor * math.sqrt(inflation):
+    if fit.noise_dof is not None and estimated >= model:
         dof = float(fit.noise_dof[j])
     if sigma == 0.0:
         snr = math.inf          # a noise-free record: any line at all is infinitely clear
@@ -549,7 +695,8 @@ def _reading(c: Candidate, band: _Band, floor: float, plausible: bool = True,
         snr = -math.inf         # a band with too few bins to fit
     return LineReading(c, amp, snr, shared=len(band.owners[j] - {KNOWN}) > 1,
                        coefficient=complex(fit.coefficients[j]), noise_dof=dof,
-                       column=(c.harmonic, j), plausible=plausible, explained_by=explained_by)
+                       column=(c.harmonic, j), plausible=plausible, explained_by=explained_by,
+                       spreading=spreading)
 
 
 def detection(readings: list[LineReading] | tuple[LineReading, ...],
@@ -627,6 +774,20 @@ def summed_power(first_order: list[LineReading] | tuple[LineReading, ...],
     return SummedPower(tuple(finite[:best]),
                        10.0 * math.log10(total) if total > 0 else -math.inf,
                        min(1.0, len(ks) * tails[best]))
+
+
+def summed_log10_p_noise(first_order: list[LineReading] | tuple[LineReading, ...],
+                         settings: DiagnosisSettings = DEFAULT_SETTINGS) -> float:
+    """``log10`` of :func:`summed_power`'s ``p_noise`` (Bonferroni over the K tried), computed in
+    log space (:func:`~diagnostics.attribution.line_statistics.top_sum_log_survival`) so that a
+    clear family keeps a finite, unsaturated figure; at most 0."""
+    y = np.sort(np.array([10.0 ** (r.detection_db / 10.0) for r in first_order
+                          if math.isfinite(r.detection_db)]))[::-1]
+    ks = [k for k in settings.energy_top_k if k < y.size]
+    if not ks:
+        return 0.0
+    best = min(top_sum_log_survival(float(y[:k].sum()), k, int(y.size)) for k in ks)
+    return min(0.0, math.log10(len(ks)) + best / math.log(10.0))
 
 
 def coinciding(member_orders: Mapping[str, float], a: str, b: str) -> bool:

@@ -182,3 +182,144 @@ def noise_probability(strongest_snr_db: float, n_candidates: int) -> float:
     z2 = (10.0 ** (strongest_snr_db / 20.0)) ** 2
     per_line = math.exp(-min(z2, 700.0))
     return float(-math.expm1(n_candidates * math.log1p(-min(per_line, 1.0 - 1e-16))))
+
+
+# --------------------------------------------------------------------------------------------
+# Noise probabilities in log space (raw statistics for a calibration, never saturated)
+# --------------------------------------------------------------------------------------------
+def log10_noise_probability(strongest_snr_db: float, n_candidates: int) -> float:
+    """``log10`` of :func:`noise_probability`, computed so that it does not underflow.
+
+    ``p = 1 - (1 - q)^n`` with ``q = exp(-z^2)``; for ``q`` too small for a float ``p = n q``
+    to first order, so ``log10 p = log10 n - z^2 / ln 10``: a 73 dB line gives about
+    ``-8.7e6`` rather than a ``p`` of 0 (a confidence of exactly 1).
+
+    Returns
+    -------
+    float
+        At most 0; ``-inf`` for an infinitely clear line (a noise-free record).
+    """
+    if not math.isfinite(strongest_snr_db):
+        return -math.inf if strongest_snr_db > 0 else 0.0
+    n = max(int(n_candidates), 1)
+    z2 = 10.0 ** (strongest_snr_db / 10.0)
+    if z2 < 600.0:
+        p = -math.expm1(n * math.log1p(-min(math.exp(-z2), 1.0 - 1e-16)))
+        if p > 0.0:
+            return min(0.0, math.log10(p))
+    return min(0.0, math.log10(n) - z2 / math.log(10.0))
+
+
+def top_sum_log_survival(s: float, k: int, m: int) -> float:
+    """Natural log of :func:`top_sum_survival`, accurate where the tail underflows.
+
+    The exact case ``k == m`` is ``gamma.logsf``; otherwise the Lugannani-Rice formula in log
+    form: ``P = phi(r) (Q(r)/phi(r) + 1/v - 1/r)`` (``Q`` the normal tail, ``phi`` its density),
+    with the Mills ratio ``Q/phi`` from ``norm.logsf - norm.logpdf``, so that ``r`` of 40 or more
+    (a tail under 1e-300) keeps its value. 0 at or below the mean, as :func:`top_sum_survival`.
+    """
+    w = renyi_weights(k, m)
+    if k == m:
+        return float(gamma.logsf(s, k))
+    if not s > float(w.sum()):
+        return 0.0
+    if not math.isfinite(s):
+        return -math.inf
+    r, v = _lugannani_rice_terms(s, w)
+    if r is None:
+        return math.log(0.5)
+    mills = math.exp(float(norm.logsf(r) - norm.logpdf(r)))
+    bracket = mills + 1.0 / v - 1.0 / r
+    if bracket <= 0.0:
+        return min(0.0, float(norm.logsf(r)))
+    return min(0.0, float(norm.logpdf(r)) + math.log(bracket))
+
+
+def _lugannani_rice_terms(s: float, w: np.ndarray) -> tuple[float | None, float]:
+    """The saddlepoint's ``r`` and ``v`` of :func:`_lugannani_rice` (``r`` None at the mean)."""
+    top = 1.0 / float(w.max())
+
+    def cgf_slope(u: float) -> float:
+        return float(np.sum(w / (1.0 - w * u))) - s
+
+    lo = -1.0
+    while cgf_slope(lo) > 0:
+        lo *= 2.0
+    u = brentq(cgf_slope, lo, top * (1.0 - 1e-15), xtol=1e-14, rtol=1e-14, maxiter=200)
+    if abs(u) < 1e-8:
+        return None, 0.0
+    cgf = float(-np.sum(np.log1p(-w * u)))
+    curvature = float(np.sum((w / (1.0 - w * u)) ** 2))
+    r = math.copysign(math.sqrt(max(2.0 * (u * s - cgf), 0.0)), u)
+    return r, u * math.sqrt(curvature)
+
+
+# --------------------------------------------------------------------------------------------
+# Spreading of a strong line: what it explains of a weaker line near it
+# --------------------------------------------------------------------------------------------
+def phase_noise_spread(amplitude: np.ndarray, order: np.ndarray, angle_error_rms_rad: float,
+                       spread_bins: float) -> np.ndarray:
+    """Power a line spreads into each bin near it by a residual angle error (peak amplitude^2).
+
+    A line ``A cos(2 pi h theta + phi)`` read on an angle with a zero-mean error
+    ``eps(theta)`` of RMS ``sigma`` (rad of the reference shaft) is
+    ``A cos(psi + h eps) ~ A cos psi - A h eps sin psi`` (small angle): the error term has
+    mean square ``A^2 h^2 sigma^2 / 2``, i.e. ``A^2 h^2 sigma^2`` in squared peak amplitudes,
+    spread over the offsets ``eps``'s spectrum occupies. For a sinusoidal error
+    ``eps = a sin(2 pi f theta)`` (``sigma = a / sqrt 2``) that is the two sidebands
+    ``A J_1(h a) ~ A h a / 2`` at ``+/- f``: ``A^2 h^2 sigma^2 / 2`` per side. A tachometer's
+    angle is interpolated between pulses whose timing errors are independent, so its error is
+    white up to the pulses' Nyquist order (half an order for one pulse per turn) and the
+    power is spread evenly over ``spread_bins`` bins (the noise window's ``2 w R``, the same
+    band for ``w = 0.5``):
+
+        P_b = A^2 h^2 sigma^2 / spread_bins   per bin.
+
+    Parameters
+    ----------
+    amplitude : ndarray
+        Peak amplitudes ``A`` of the strong lines (signal units).
+    order : ndarray
+        Their orders ``h`` (of the reference shaft).
+    angle_error_rms_rad : float
+        ``sigma``, rad of the reference shaft.
+    spread_bins : float
+        Bins the spread power covers (> 0).
+
+    Returns
+    -------
+    ndarray
+        Squared peak amplitude a line in one of those bins would read from the spreading.
+    """
+    a = np.asarray(amplitude, dtype=float)
+    h = np.asarray(order, dtype=float)
+    return a**2 * (h * angle_error_rms_rad) ** 2 / spread_bins
+
+
+def drift_leakage(amplitude: np.ndarray, order: np.ndarray, angle_error_rms_rad: float,
+                  offset_bins: np.ndarray) -> np.ndarray:
+    """Power a strong line leaks into a bin ``d`` away when the angle error drifts it off its
+    bin (peak amplitude^2).
+
+    A linear part of the angle error, a ramp of total span ``g`` over the record, moves a line
+    of order ``h`` by ``h g / (2 pi)`` bins; a ramp's RMS is ``g / sqrt 12``, so an error of RMS
+    ``sigma`` moves it by at most ``delta = h sqrt(3) sigma / pi`` bins. The fit puts the line
+    on its nominal order, leaving the sidelobes of a line ``delta`` off a bin (the Dirichlet
+    kernel at whole offsets, ``|sin(pi delta) / (pi (d - delta))|``):
+
+        P_a = A^2 sin^2(pi delta) / (pi^2 d^2)    (|d| >= 1; ``delta`` capped at half a bin).
+
+    Parameters
+    ----------
+    amplitude, order : ndarray
+        The strong lines' peak amplitudes and orders.
+    angle_error_rms_rad : float
+        ``sigma``, rad of the reference shaft.
+    offset_bins : ndarray
+        Distance ``d`` of the weaker line from each strong line, in bins (same shape).
+    """
+    a = np.asarray(amplitude, dtype=float)
+    delta = np.minimum(np.abs(np.asarray(order, dtype=float)) * math.sqrt(3.0)
+                       * angle_error_rms_rad / math.pi, 0.5)
+    d = np.maximum(np.abs(np.asarray(offset_bins, dtype=float)), 1.0)
+    return a**2 * np.sin(np.pi * delta) ** 2 / (np.pi**2 * d**2)

@@ -71,7 +71,7 @@ def attribute_families(analysis: FamilyAnalysis,
     """
     families, orders = analysis.families, analysis.orders
     attributions: list[Attribution] = []
-    ambiguities = coincidence_notes(orders)
+    ambiguities = [*coincidence_notes(orders), *explained_notes(analysis)]
     detected = [m for m in orders.judgeable if families[m].detected]
     # A member seen only through lines it shares with another member that stands out on its own
     # is explained by that member (e.g. 3 H_p/c within half a bin of H_r/c): not a second fault.
@@ -153,6 +153,23 @@ def unjudged_members(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEF
     return tuple(out)
 
 
+def explained_notes(analysis: FamilyAnalysis) -> list[str]:
+    """One note per family whose lines stand out of the local noise but not above what a
+    stronger detected family explains of them (:func:`~diagnostics.attribution.families.
+    explained_families`): not attributed, and said so."""
+    notes = []
+    for f in analysis.families.values():
+        if f.explained_by_family is None:
+            continue
+        best = max((r.snr_db for r in f.readings if r.plausible and r.candidate.n == 1),
+                   default=-math.inf)
+        notes.append(f"the {f.member} family's lines stand out of the local noise, but no higher "
+                     f"than the {f.explained_by_family} family's intermodulation and spreading "
+                     f"explain (its clearest first-order line {best:.1f} dB over that floor): "
+                     f"not a second fault")
+    return notes
+
+
 def coincidence_notes(orders: MemberOrders) -> list[str]:
     """One note per pair of judgeable members whose families coincide."""
     judgeable = orders.judgeable
@@ -198,4 +215,8 @@ def attribution_from(family: FamilyEvidence, envelope: EnvelopeAnalysis,
         evidence=evidence_of(family, settings.evidence_lines),
         planet_shares=None if envelope.planet_shares is None
         else tuple(round(s, 4) for s in envelope.planet_shares),
-        fm_fraction=round(envelope.fm_fraction, 4))
+        fm_fraction=round(envelope.fm_fraction, 4),
+        score_log10_p_noise=round(family.log10_p_noise, 4)
+        if math.isfinite(family.log10_p_noise) else None,
+        unexplained_margin_db=None if family.unexplained_margin_db is None
+        else round(family.unexplained_margin_db, 2))

@@ -35,6 +35,7 @@ INVALID: dict[str, object] = {
     "noise_window_orders": 0.0,
     "min_noise_dof": 0,
     "dynamic_range": 2.0,                       # a floor above the mesh line
+    "intermodulation_floor": 1.0,               # a family explaining all of another's power
     "strong_line_db": 0.0,
     "weak_detection_db": 14.0,                  # above the strong-line level
     "min_weak_lines": 1,                        # one weak line is not "several"
