@@ -68,6 +68,28 @@ Method (the thresholds are fields of :class:`diagnostics.settings.DiagnosisSetti
    lines it rested on: an attribution always carries the evidence that made it, the energy
    detector's summed power as an evidence entry of its own (``kind = "summed-power"``).
 
+   What stronger lines explain (:func:`spreading_power`, :func:`explained_families`). A line's
+   floor is ``max(local residual noise, sqrt(E_j))``, ``E_j`` the squared peak amplitude its
+   stronger neighbours explain of it:
+
+   a. the residual angle error ``sigma`` (rad of the reference shaft) spreads a line of order
+      ``h`` and amplitude ``A`` by ``A^2 h^2 sigma^2`` over the noise window's ``2 w R`` bins
+      (:func:`~diagnostics.attribution.line_statistics.phase_noise_spread`), and its linear
+      part leaks ``A^2 sin^2(pi delta) / (pi^2 d^2)`` at ``d`` bins, ``delta = h sqrt(3) sigma
+      / pi`` (:func:`~diagnostics.attribution.line_statistics.drift_leakage`), summed over the
+      fitted and grid lines within the window that are stronger than the line;
+   b. a stronger detected family ``F`` explains ``intermodulation_floor * P_F(l)`` of every
+      line of a weaker member in harmonic ``l``'s band (``P_F(l)`` the power of its significant
+      lines there): the products a fit of pure lines leaves (AM x FM, planet-pass windows that
+      are not Hann, drift within the record, the dynamics' coupling between the meshes), which
+      reach -46 dB of a strong simulated run-out's power at the other member's orders.
+
+   Rule 2, *a second member needs evidence the first cannot explain*: the families are judged
+   strongest first (detected before not, then by their significant power); each after the
+   first is read again with (b) from the detected families before it, by the same detection
+   rules, and a family detected on its local floor but not so is not detected
+   (``explained_by_family``). A second fault of comparable strength stands far above (b).
+
 Steps 4-5 (planet and AM/FM) are :mod:`diagnostics.attribution.planet_separation`, step 6
 (several families, coincidences) :mod:`diagnostics.attribution.verdicts`.
 """

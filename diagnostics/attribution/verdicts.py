@@ -1,21 +1,23 @@
 """From detected families to the report's attributions, coincidences handled (step 6).
 
 Several families. Candidates of two members closer than ``merge_bins`` are fitted as one shared
-line (:mod:`diagnostics.attribution.families`); a member detected only through lines it shares
-with a member detected on its own is explained by that member, and only first-order lines
-detect, so one fault's lines do not make a second attribution. Every member detected on its own
-is reported (double faults stay visible). Members whose families coincide (the same fractional
-orders, ``Z_s = Z_p``) are told apart by the planet-pass windows when a tachometer gives them
-(a planet run-out lives in one planet's window, a sun run-out in all), else reported as a
-split: one attribution per member, each naming the others in ``coincides_with``. A confidence is
-always the detection probability of the family (one minus the chance that noise explains its
-evidence), never a share of it: a 50 % split between two coinciding members is not a 50 %
-detection. An attribution carries the evidence that made it
+line (:mod:`diagnostics.attribution.families`); a member detected only through lines it shares with
+a member detected on its own is explained by that member, and only first-order lines detect, so one
+fault's lines do not make a second attribution; a family whose lines stand no higher than a
+stronger detected family's intermodulation and spreading explain is not detected
+(:func:`~diagnostics.attribution.families.explained_families`) and gets a note in the ambiguities.
+Every member detected on its own is reported (double faults stay visible). Members whose families
+coincide (the same fractional orders, ``Z_s = Z_p``) are told apart by the planet-pass windows when
+a tachometer gives them (a planet run-out lives in one planet's window, a sun run-out in all), else
+reported as a split: one attribution per member, each naming the others in ``coincides_with``. A
+confidence is always the detection probability of the family (one minus the chance that noise
+explains its evidence), never a share of it: a 50 % split between two coinciding members is not a
+50 % detection. An attribution carries the evidence that made it
 (:func:`~diagnostics.attribution.families.evidence_of`); a family with none is not attributed.
 Members the record cannot judge (a family with every line on the whole-order grid) are listed by
-:func:`unjudged_members`. The caller ranks the attributions: most
-confident first and, between equally confident ones, strongest evidence first (the noise p-value
-of any clear family rounds to 1, so the ranking falls to the SNR of its strongest line).
+:func:`unjudged_members`. The caller ranks the attributions: most confident first and, between
+equally confident ones, strongest evidence first (the noise p-value of any clear family rounds to
+1, so the ranking falls to the SNR of its strongest line).
 """
 
 from __future__ import annotations

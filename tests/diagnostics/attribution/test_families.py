@@ -139,3 +139,31 @@ def test_short_record_noise_passes_the_detector_at_the_designed_rate() -> None:
                                        noise_dof=12.0) for k, v in enumerate(snr)])
     assert naive >= 3
     assert fair == 0
+
+
+def test_a_weaker_family_is_judged_against_the_stronger_detected_ones() -> None:
+    """``explained_families``: the strongest detected family keeps its readings; a weaker one is
+    judged again with the stronger ones explaining (and names the first when it no longer
+    stands out); an undetected family is not made detected."""
+    from dataclasses import replace as _replace
+
+    from diagnostics.attribution.families import FamilyEvidence, explained_families
+
+    def fam(member: str, detected: bool, energy: float) -> FamilyEvidence:
+        return FamilyEvidence(member, 1.0, (), detected, 1e-9 if detected else 1.0, energy, True)
+
+    families = {"sun": fam("sun", True, 1e-8), "ring": fam("ring", False, 0.0),
+                "planet": fam("planet", True, 1e-2)}
+    seen: list[tuple[str, tuple[str, ...]]] = []
+
+    def rejudge(member, explaining):
+        seen.append((member, tuple(f.member for f in explaining)))
+        return _replace(families[member], detected=False)
+
+    out = explained_families(families, rejudge)
+    assert list(out) == ["sun", "ring", "planet"]
+    assert out["planet"].detected and out["planet"].explained_by_family is None
+    assert not out["sun"].detected and out["sun"].detected_locally
+    assert out["sun"].explained_by_family == "planet"
+    assert not out["ring"].detected and out["ring"].explained_by_family is None
+    assert seen == [("sun", ("planet",)), ("ring", ("planet",))]
