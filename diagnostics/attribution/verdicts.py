@@ -1,21 +1,23 @@
 """From detected families to the report's attributions, coincidences handled (step 6).
 
 Several families. Candidates of two members closer than ``merge_bins`` are fitted as one shared
-line (:mod:`diagnostics.attribution.families`); a member detected only through lines it shares
-with a member detected on its own is explained by that member, and only first-order lines
-detect, so one fault's lines do not make a second attribution. Every member detected on its own
-is reported (double faults stay visible). Members whose families coincide (the same fractional
-orders, ``Z_s = Z_p``) are told apart by the planet-pass windows when a tachometer gives them
-(a planet run-out lives in one planet's window, a sun run-out in all), else reported as a
-split: one attribution per member, each naming the others in ``coincides_with``. A confidence is
-always the detection probability of the family (one minus the chance that noise explains its
-evidence), never a share of it: a 50 % split between two coinciding members is not a 50 %
-detection. An attribution carries the evidence that made it
+line (:mod:`diagnostics.attribution.families`); a member detected only through lines it shares with
+a member detected on its own is explained by that member, and only first-order lines detect, so one
+fault's lines do not make a second attribution; a family whose lines stand no higher than a
+stronger detected family's intermodulation and spreading explain is not detected
+(:func:`~diagnostics.attribution.families.explained_families`) and gets a note in the ambiguities.
+Every member detected on its own is reported (double faults stay visible). Members whose families
+coincide (the same fractional orders, ``Z_s = Z_p``) are told apart by the planet-pass windows when
+a tachometer gives them (a planet run-out lives in one planet's window, a sun run-out in all), else
+reported as a split: one attribution per member, each naming the others in ``coincides_with``. A
+confidence is always the detection probability of the family (one minus the chance that noise
+explains its evidence), never a share of it: a 50 % split between two coinciding members is not a
+50 % detection. An attribution carries the evidence that made it
 (:func:`~diagnostics.attribution.families.evidence_of`); a family with none is not attributed.
 Members the record cannot judge (a family with every line on the whole-order grid) are listed by
-:func:`unjudged_members`. The caller ranks the attributions: most
-confident first and, between equally confident ones, strongest evidence first (the noise p-value
-of any clear family rounds to 1, so the ranking falls to the SNR of its strongest line).
+:func:`unjudged_members`. The caller ranks the attributions: most confident first and, between
+equally confident ones, strongest evidence first (the noise p-value of any clear family rounds to
+1, so the ranking falls to the SNR of its strongest line).
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ def attribute_families(analysis: FamilyAnalysis,
     """
     families, orders = analysis.families, analysis.orders
     attributions: list[Attribution] = []
-    ambiguities = coincidence_notes(orders)
+    ambiguities = [*coincidence_notes(orders), *explained_notes(analysis)]
     detected = [m for m in orders.judgeable if families[m].detected]
     # A member seen only through lines it shares with another member that stands out on its own
     # is explained by that member (e.g. 3 H_p/c within half a bin of H_r/c): not a second fault.
@@ -153,6 +155,23 @@ def unjudged_members(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEF
     return tuple(out)
 
 
+def explained_notes(analysis: FamilyAnalysis) -> list[str]:
+    """One note per family whose lines stand out of the local noise but not above what a
+    stronger detected family explains of them (:func:`~diagnostics.attribution.families.
+    explained_families`): not attributed, and said so."""
+    notes = []
+    for f in analysis.families.values():
+        if f.explained_by_family is None:
+            continue
+        best = max((r.snr_db for r in f.readings if r.plausible and r.candidate.n == 1),
+                   default=-math.inf)
+        notes.append(f"the {f.member} family's lines stand out of the local noise, but no higher "
+                     f"than the {f.explained_by_family} family's intermodulation and spreading "
+                     f"explain (its clearest first-order line {best:.1f} dB over that floor): "
+                     f"not a second fault")
+    return notes
+
+
 def coincidence_notes(orders: MemberOrders) -> list[str]:
     """One note per pair of judgeable members whose families coincide."""
     judgeable = orders.judgeable
@@ -198,4 +217,8 @@ def attribution_from(family: FamilyEvidence, envelope: EnvelopeAnalysis,
         evidence=evidence_of(family, settings.evidence_lines),
         planet_shares=None if envelope.planet_shares is None
         else tuple(round(s, 4) for s in envelope.planet_shares),
-        fm_fraction=round(envelope.fm_fraction, 4))
+        fm_fraction=round(envelope.fm_fraction, 4),
+        score_log10_p_noise=round(family.log10_p_noise, 4)
+        if math.isfinite(family.log10_p_noise) else None,
+        unexplained_margin_db=None if family.unexplained_margin_db is None
+        else round(family.unexplained_margin_db, 2))
