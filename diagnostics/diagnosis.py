@@ -569,7 +569,7 @@ def track_orders(recording: Recording, angle: ShaftAngle, gearset: GearSet,
     clip = clipping_warning(x, settings)
     return TrackedRecord(signal, angle.source, (*angle.warnings, *([clip] if clip else [])),
                          angle.mean_speed_hz, angle.method or angle.source,
-                         getattr(angle, "angle_error_rms_rad", 0.0))
+                         angle.angle_error_rms_rad)
 
 
 def _check_not_constant(x: np.ndarray, source: str | None) -> None:
