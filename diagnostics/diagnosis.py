@@ -36,10 +36,10 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
-from typing import Annotated, Any
+from typing import Annotated, Any, get_args
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -87,10 +87,14 @@ from diagnostics.report import (
     KnownLineSummary,
     OrdersUsed,
     RecordSummary,
+    Source,
     UnjudgedMember,
 )
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 from diagnostics.validation import validated
+
+#: The members a report judges, in the order it lists them.
+MEMBERS: tuple[Source, ...] = get_args(Source)
 
 
 @dataclass(frozen=True)
@@ -757,30 +761,58 @@ def indicators(tracked: TrackedRecord, baseline: TrackedRecord | None,
     return {k: float(v) for k, v in values.items()}
 
 
+def rank_attributions(attributions: Iterable[Attribution]) -> tuple[Attribution, ...]:
+    """Attributions most confident first; among equally confident ones (a saturated p-value) the
+    stronger evidence first (the highest line SNR), so that the top attribution is the member the
+    spectrum shows most clearly. The one ranking of a report, single-record or combined."""
+    return tuple(sorted(attributions, key=lambda a: (a.confidence, max(
+        (e.snr_db for e in a.evidence), default=-math.inf)), reverse=True))
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The report fields that follow from its attributions and its unjudged members."""
+
+    healthy: bool
+    unjudged: tuple[UnjudgedMember, ...]
+    judged_members: tuple[Source, ...]
+    healthy_qualification: str | None
+
+
+def verdict(attributions: Sequence[Attribution], unjudged: Iterable[UnjudgedMember]) -> Verdict:
+    """``healthy``, ``unjudged``, ``judged_members`` and ``healthy_qualification`` of a report.
+
+    The one owner of these fields, for a single record (:func:`assemble_report`) and for the
+    combination of a long record's segments (:mod:`diagnostics.segmented`). A member attributed
+    is judged (its run-out is seen), so it is never unjudged; ``judged_members`` are the others,
+    in the order sun, ring, planet; ``healthy`` is no attribution at all, and a healthy report
+    with an unjudged member says what ``healthy`` covers.
+    """
+    attributed = {a.source for a in attributions}
+    missing = tuple(u for u in unjudged if u.member not in attributed)
+    judged = tuple(m for m in MEMBERS if m not in {u.member for u in missing})
+    qualification = None
+    if missing and not attributions:
+        qualification = (f"healthy as far as the {' and '.join(judged) or 'no member'} "
+                         f"{'goes' if len(judged) == 1 else 'go'}; "
+                         f"{' and '.join(u.member for u in missing)} cannot be judged from this "
+                         "record")
+    return Verdict(not attributions, missing, judged, qualification)
+
+
 def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearSet,
                     analysis: FamilyAnalysis, attributions: list[Attribution],
                     ambiguities: list[str], warnings: list[str],
                     indicator_values: dict[str, float],
                     unjudged: list[tuple[str, str]] | None = None) -> DiagnosisReport:
-    """Stage 8: the report, attributions ranked.
+    """Stage 8: the report, attributions ranked (:func:`rank_attributions`).
 
-    Most confident first; among equally confident ones (a saturated p-value) the stronger
-    evidence first: the top attribution is the member the spectrum shows most clearly.
-    ``unjudged`` (member, reason) become the report's ``unjudged``; a healthy report with an
-    unjudged member says what its ``healthy`` covers (``healthy_qualification``).
+    ``unjudged`` (member, reason) become the report's ``unjudged``; ``healthy``,
+    ``judged_members`` and ``healthy_qualification`` follow from the ranked attributions and
+    them (:func:`verdict`, shared with the combination of a long record's segments).
     """
-    ranked = sorted(attributions, key=lambda a: (a.confidence, max(
-        (e.snr_db for e in a.evidence), default=-math.inf)), reverse=True)
-    attributed = {a.source for a in ranked}
-    missing = tuple(UnjudgedMember(member=m, reason=why) for m, why in (unjudged or [])
-                    if m not in attributed)
-    judged = tuple(m for m in ("sun", "ring", "planet") if m not in {u.member for u in missing})
-    qualification = None
-    if missing and not ranked:
-        qualification = (f"healthy as far as the {' and '.join(judged) or 'no member'} "
-                         f"{'goes' if len(judged) == 1 else 'go'}; "
-                         f"{' and '.join(u.member for u in missing)} cannot be judged from this "
-                         "record")
+    ranked = rank_attributions(attributions)
+    judged = verdict(ranked, (UnjudgedMember(member=m, reason=why) for m, why in unjudged or []))
     revs = round(tracked.signal.revolutions, 3)
     rotating, o = analysis.orders.rotating_carrier, gearset.reference_orders()
     return DiagnosisReport(
@@ -795,9 +827,10 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
                              source=recording.source),
         orders=OrdersUsed(mesh=o.mesh, sun=o.sun, ring=o.ring, planet=o.planet,
                           planet_pass=o.planet_pass),
-        attributions=tuple(ranked), ambiguities=tuple(ambiguities), warnings=tuple(warnings),
-        indicators=indicator_values, families=summarize(analysis.families), healthy=not ranked,
-        unjudged=missing, judged_members=judged, healthy_qualification=qualification,
+        attributions=ranked, ambiguities=tuple(ambiguities), warnings=tuple(warnings),
+        indicators=indicator_values, families=summarize(analysis.families),
+        healthy=judged.healthy, unjudged=judged.unjudged, judged_members=judged.judged_members,
+        healthy_qualification=judged.healthy_qualification,
         known_lines=tuple(KnownLineSummary(order=round(k.line.order, 6), label=k.line.label,
                                            source=k.line.source, amplitude=k.amplitude,
                                            snr_db=k.snr_db, explains=k.explains)

@@ -17,18 +17,17 @@ the lowest speed of the record's first stretch: a segment length below that is r
 last segment shorter than that is joined to the one before it. A record of one segment is
 exactly :func:`~diagnostics.diagnosis.diagnose`'s result.
 
-Combination (the *majority rule*). With ``K`` segments diagnosed:
-
-* a member attributed in ``k > K / 2`` segments is attributed, with the median confidence over
-  the ``K`` segments (0 where it was not attributed), and the evidence, modulation and planet
-  shares of its strongest segment (the highest line SNR) among those naming the planet most of
-  them name (no planet, with an ambiguity, when no planet has a majority of its ``k``); a
-  warning says "found in k of K segments";
-* a member attributed in some segments but not a majority is not attributed: an ambiguity names
-  the segments;
-* the segments' warnings and ambiguities are kept once each, with the segments they came from;
-* indicators and family figures are the medians over the segments; the record summary is the
-  whole record's (its duration, the revolutions of all segments summed).
+Combination. Every field of the report model, and of the models it holds that are combined
+field by field, has a rule in :data:`RULES` (a :class:`Rule`: its text and its function): the
+report is built from the segments' reports by these rules and nothing else, and a field
+without a rule is an error at import (:func:`missing_rules`). Attributions follow the *majority
+rule*: a member attributed in ``k > K / 2`` of ``K`` segments is attributed, with the median
+confidence over the ``K`` segments (0 where it was not attributed), the planet most of them
+name, and the evidence, modulation and planet shares of its strongest segment; one found in
+fewer is an ambiguity. ``healthy``, ``unjudged``, ``judged_members`` and
+``healthy_qualification`` follow from the combined attributions and the members unjudged in
+any segment by the single record's function (:func:`~diagnostics.diagnosis.verdict`), so a
+long record of a machine says what a short one says.
 
 A segment after the first that cannot be diagnosed (a dead stretch: a constant channel, a
 tachometer that stops) is left out with a warning naming it; errors of the first segment are
@@ -37,20 +36,37 @@ raised as :func:`~diagnostics.diagnosis.diagnose` raises them.
 
 from __future__ import annotations
 
+import functools
 import math
 import statistics
 from collections import Counter, defaultdict
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from typing import Any, get_args
 
 import numpy as np
+from pydantic import BaseModel
 
 from diagnostics.attribution.families import MemberOrders
-from diagnostics.diagnosis import Diagnosis, GearContext, diagnose, reference_angle
+from diagnostics.diagnosis import (
+    Diagnosis,
+    GearContext,
+    diagnose,
+    rank_attributions,
+    reference_angle,
+    verdict,
+)
 from diagnostics.errors import InputError, InsufficientDataError
 from diagnostics.orders.order_spectrum import required_revolutions
 from diagnostics.recordings.recording import Recording
-from diagnostics.report import Attribution, DiagnosisReport, FamilySummary, RecordSummary
+from diagnostics.report import (
+    Attribution,
+    DiagnosisReport,
+    FamilySummary,
+    KnownLineSummary,
+    RecordSummary,
+    UnjudgedMember,
+)
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 
 #: Revolutions a segment may lose at its ends: order tracking keeps the whole revolutions
@@ -284,44 +300,380 @@ def _groups(parts: Iterator[Recording], target: int, min_samples: int,
 
 
 # --------------------------------------------------------------------------------------------
-# combination
+# combination: one rule per field of the report model
 # --------------------------------------------------------------------------------------------
+@dataclass
+class _Combination:
+    """What the combination knows of the whole record: its segments (those diagnosed), the
+    warnings of those left out, its length (s), the segments' length (samples) and whether a
+    short last stretch joined the last segment."""
+
+    segments: list[_Segment]
+    skipped: list[str]
+    duration_s: float
+    segment_samples: int
+    merged_tail: bool
+
+    @functools.cached_property
+    def vote(self) -> _Vote:
+        return _vote(self)
+
+
+@dataclass(frozen=True)
+class Group:
+    """The objects combined into one, field by field: one per segment that has one.
+
+    ``items[representative]`` is the object whose values "the strongest segment's" rules take.
+    """
+
+    items: tuple[Any, ...]
+    segments: tuple[_Segment, ...]
+    whole: _Combination
+    representative: int = 0
+
+    def part(self, name: str) -> Group:
+        """The same segments' values of field ``name``."""
+        return Group(tuple(getattr(i, name) for i in self.items), self.segments, self.whole,
+                     self.representative)
+
+
+#: A rule's function: the field's values in the group's segments, the group, and the fields of
+#: the combined object set so far (the rules run in their table's order).
+Combine = Callable[[list[Any], Group, dict[str, Any]], Any]
+
+
+@dataclass(frozen=True)
+class Rule:
+    """How one field of the combined report is had from the segments' values of it.
+
+    ``text`` is the rule in words (docs/diagnostics.md, "Long records", lists it). ``nested``:
+    the model whose own rules combine the field's value (or each of its elements) field by
+    field; ``whole``: a value holding models is taken as it is (identical in every segment, or
+    one segment's), so that its fields need no rules of their own.
+    """
+
+    text: str
+    combine: Combine
+    nested: type[BaseModel] | None = None
+    whole: bool = False
+
+
+def combine_fields(model: type[BaseModel], group: Group) -> BaseModel:
+    """One ``model`` of the group's objects, every field by its rule in :data:`RULES`."""
+    done: dict[str, Any] = {}
+    for name, rule in RULES[model].items():
+        done[name] = rule.combine([getattr(i, name) for i in group.items], group, done)
+    return model(**done)
+
+
+def _same(values: list[Any], group: Group, done: dict[str, Any]) -> Any:
+    if any(v != values[0] for v in values[1:]):
+        raise ValueError(f"a value that must be identical in every segment differs between "
+                         f"them ({values}): the segments are not of one record")
+    return values[0]
+
+
+SAME = Rule("identical in every segment (checked): that value", _same, whole=True)
+STRONGEST = Rule("the strongest segment's (highest line SNR, among those naming the planet "
+                 "chosen)", lambda v, g, d: v[g.representative], whole=True)
+
+
+def _total(digits: int) -> Rule:
+    return Rule(f"summed over the segments ({digits} decimals)",
+                lambda v, g, d: round(float(sum(v)), digits))
+
+
+def _median(digits: int | None = None, integer: bool = False) -> Rule:
+    """The median of the segments' values that are not None (None when all are)."""
+    def combine(values: list[Any], group: Group, done: dict[str, Any]) -> Any:
+        given = [x for x in values if x is not None]
+        if not given:
+            return None
+        mid = float(statistics.median(given))
+        return int(round(mid)) if integer else mid if digits is None else round(mid, digits)
+    what = ", rounded to a whole number" if integer else (
+        f" ({digits} decimals)" if digits is not None else "")
+    return Rule(f"median over the segments (those giving one){what}", combine)
+
+
+def _keyed(model: type[BaseModel], key: Callable[[Any], Any], text: str) -> Rule:
+    """A tuple of ``model``: the segments' elements grouped by ``key`` (in order of first
+    appearance), each group combined field by field."""
+    def combine(values: list[Any], group: Group, done: dict[str, Any]) -> tuple:
+        where: dict[Any, list[tuple[Any, _Segment]]] = defaultdict(list)
+        for elements, seg in zip(values, group.segments, strict=True):
+            for e in elements:
+                where[key(e)].append((e, seg))
+        return tuple(combine_fields(model, Group(tuple(e for e, _ in hits),
+                                                 tuple(s for _, s in hits), group.whole))
+                     for hits in where.values())
+    return Rule(text, combine, nested=model)
+
+
+def _fieldwise(model: type[BaseModel], name: str) -> Rule:
+    return Rule(f"combined field by field ({model.__name__} rules)",
+                lambda v, g, d: combine_fields(model, g.part(name)), nested=model)
+
+
+def _each_text(values: list[Any], group: Group, done: dict[str, Any]) -> str:
+    """The segments' text when all of them give it, else each distinct one prefixed with the
+    segments it came from."""
+    return "; ".join(_once(values, group.segments, len(group.whole.segments)))
+
+
+def _once(texts: Iterable[str], segments: Iterable[_Segment], k_total: int) -> list[str]:
+    where: dict[str, list[int]] = defaultdict(list)
+    for text, seg in zip(texts, segments, strict=True):
+        where[text].append(seg.number)
+    return [text if len(numbers) == k_total else f"{_numbers(numbers, True)}: {text}"
+            for text, numbers in where.items()]
+
+
+def _each_once(field: str) -> Combine:
+    """Each distinct message of the segments' ``field`` once, with the segments it came from."""
+    def combine(values: list[Any], group: Group, done: dict[str, Any]) -> list[str]:
+        pairs = [(text, seg) for texts, seg in zip(values, group.segments, strict=True)
+                 for text in texts]
+        return _once((t for t, _ in pairs), (s for _, s in pairs), len(group.segments))
+    return combine
+
+
+def _mean_speed(values: list[Any], group: Group, done: dict[str, Any]) -> float | None:
+    """Revolutions over the time they took, as a single record's mean speed: the segments'
+    speeds weighted harmonically by their revolutions."""
+    pairs = [(s.report.record.revolutions, v) for v, s in zip(values, group.segments,
+                                                             strict=True) if v]
+    if not pairs:
+        return None
+    return round(sum(r for r, _ in pairs) / sum(r / v for r, v in pairs), 6)
+
+
+def _speed_method(values: list[Any], group: Group, done: dict[str, Any]) -> str | None:
+    if all(v == values[0] for v in values):
+        return values[0]
+    where: dict[str | None, list[int]] = defaultdict(list)
+    for v, seg in zip(values, group.segments, strict=True):
+        where[v].append(seg.number)
+    return "; ".join(f"{v} ({_numbers(n, True)})" for v, n in where.items())
+
+
+def _majority(values: list[Any]) -> tuple[Any, bool]:
+    """The most common value, and whether more than half of ``values`` are it."""
+    value, votes = Counter(values).most_common(1)[0]
+    return value, 2 * votes > len(values)
+
+
+def _planet(values: list[Any], group: Group, done: dict[str, Any]) -> int | None:
+    planet, majority = _majority(values)
+    return planet if majority else None
+
+
+def _confidence(values: list[Any], group: Group, done: dict[str, Any]) -> float:
+    zeros = [0.0] * (len(group.whole.segments) - len(values))
+    return round(float(statistics.median([*values, *zeros])), 4)
+
+
+def _mode(values: list[Any], group: Group, done: dict[str, Any]) -> Any:
+    return Counter(values).most_common(1)[0][0]
+
+
+def _union(values: list[Any], group: Group, done: dict[str, Any]) -> tuple:
+    return tuple(dict.fromkeys(x for v in values for x in v))
+
+
+def _indicators(values: list[Any], group: Group, done: dict[str, Any]) -> dict[str, float]:
+    keys = dict.fromkeys(k for v in values for k in v)
+    return {k: float(np.median([v[k] for v in values if k in v])) for k in keys}
+
+
+def _unjudged(values: list[Any], group: Group, done: dict[str, Any]) -> tuple:
+    each = _EACH_UNJUDGED.combine(values, group, done)
+    return verdict(done["attributions"], each).unjudged
+
+
+_EACH_UNJUDGED = _keyed(UnjudgedMember, lambda u: u.member, "each member unjudged in a segment")
+
+
+def _verdict(field: str) -> Rule:
+    return Rule("from the combined attributions and unjudged members, by the single record's "
+                "function (diagnostics.diagnosis.verdict)",
+                lambda v, g, d: getattr(verdict(d["attributions"], d["unjudged"]), field))
+
+
+#: Every field of the report model and of the models it combines field by field, with its rule
+#: (docs/diagnostics.md, "Long records"). A field without a rule is an error at import.
+RULES: dict[type[BaseModel], dict[str, Rule]] = {
+    DiagnosisReport: {
+        "record": _fieldwise(RecordSummary, "record"),
+        "orders": SAME,
+        "attributions": Rule(
+            "the majority rule: a member (and method) attributed in more than K/2 of the K "
+            "segments, combined field by field (Attribution rules) over the segments that "
+            "found it; ranked as a single record's (diagnostics.diagnosis.rank_attributions)",
+            lambda v, g, d: rank_attributions(g.whole.vote.attributions), nested=Attribution),
+        "ambiguities": Rule(
+            "a member attributed in some segments but not most (found in k of K segments "
+            "only, with their numbers and time spans), one whose segments name different "
+            "planets, then each segment's own once, prefixed with its segments unless all "
+            "gave it",
+            lambda v, g, d: (*g.whole.vote.ambiguities, *_each_once("ambiguities")(v, g, d))),
+        "warnings": Rule(
+            "\"diagnosed in K segments of about ... s\", the found-in-k-of-K notes, the "
+            "segments left out, then each segment's own once, prefixed with its segments "
+            "unless all gave it",
+            lambda v, g, d: (_segments_note(g.whole), *g.whole.vote.notes, *g.whole.skipped,
+                             *_each_once("warnings")(v, g, d))),
+        "indicators": Rule("each indicator the median over the segments that give it",
+                           _indicators),
+        "families": _keyed(FamilySummary, lambda f: f.member,
+                           "each member's, combined field by field (FamilySummary rules) over "
+                           "the segments that list it"),
+        "unjudged": Rule(
+            "each member unjudged in any segment (a segment that cannot judge a member leaves "
+            "the record's verdict on it open), combined field by field (UnjudgedMember "
+            "rules), less the attributed ones (diagnostics.diagnosis.verdict)",
+            _unjudged, nested=UnjudgedMember),
+        "healthy": _verdict("healthy"),
+        "judged_members": _verdict("judged_members"),
+        "healthy_qualification": _verdict("healthy_qualification"),
+        "known_lines": _keyed(KnownLineSummary, lambda k: (k.label, k.source),
+                              "each line (label and source), combined field by field "
+                              "(KnownLineSummary rules) over the segments that list it"),
+    },
+    RecordSummary: {
+        "format": SAME,
+        "sample_rate_hz": SAME,
+        "duration_s": Rule("the record's length: every segment's duration summed, those left "
+                           "out included", lambda v, g, d: g.whole.duration_s),
+        "carrier_revolutions": _total(3),
+        "speed_source": Rule("tachometer when every segment's is, else declared",
+                             lambda v, g, d: "tachometer" if set(v) == {"tachometer"}
+                             else "declared"),
+        "reference_shaft": SAME,
+        "revolutions": _total(3),
+        "source": SAME,
+        "speed_hz": Rule("the record's mean speed: the segments' revolutions summed over the "
+                         "time they took (their speeds weighted harmonically by revolutions; "
+                         "6 decimals)", _mean_speed),
+        "speed_method": Rule("the segments' method when all agree, else each method with its "
+                             "segments (\"tachometer (segments 1, 2); declared (segment 3)\")",
+                             _speed_method),
+    },
+    Attribution: {
+        "source": SAME,
+        "planet": Rule("the planet named by more than half of the segments that found the "
+                       "member, else null (an ambiguity names the segments' planets)", _planet),
+        "confidence": Rule("median over all K segments, 0 where the member was not "
+                           "attributed (4 decimals)", _confidence),
+        "modulation": STRONGEST,
+        "evidence": STRONGEST,
+        "planet_shares": STRONGEST,
+        "fm_fraction": STRONGEST,
+        "method": SAME,
+        "coincides_with": STRONGEST,
+        "decided_by": STRONGEST,
+    },
+    FamilySummary: {
+        "member": SAME,
+        "order": SAME,
+        "lines_tested": _median(integer=True),
+        "lines_significant": _median(integer=True),
+        "energy_ratio": _median(),
+        "strongest_snr_db": _median(2),
+        "judgeable": Rule("judgeable only when judgeable in every segment that lists it",
+                          lambda v, g, d: all(v)),
+        "detection_rule": Rule("the value of most segments (null counts; a tie: the earliest "
+                               "segment's)", _mode),
+    },
+    UnjudgedMember: {
+        "member": SAME,
+        "reason": Rule("the segments' reason when all K give it, else each distinct reason "
+                       "prefixed with its segments", _each_text),
+    },
+    KnownLineSummary: {
+        "order": _median(6),
+        "label": SAME,
+        "source": SAME,
+        "amplitude": _median(),
+        "snr_db": _median(),
+        "explains": Rule("every candidate any segment's line explains, in order of first "
+                         "appearance", _union),
+    },
+}
+
+
+def _models_in(annotation: Any) -> set[type[BaseModel]]:
+    """The pydantic models a field's annotation holds (in a tuple, an optional...)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return {annotation}
+    return set().union(*(_models_in(a) for a in get_args(annotation)))
+
+
+def missing_rules(model: type[BaseModel] = DiagnosisReport,
+                  rules: dict[type[BaseModel], dict[str, Rule]] | None = None) -> list[str]:
+    """The fields of ``model``, and of the models its rules combine field by field, that have
+    no rule in ``rules`` (default :data:`RULES`), and rules of no field: ``Model.field`` each.
+
+    A field that holds models needs a rule that combines them field by field (``nested``) or
+    takes them whole (``whole``).
+    """
+    rules = RULES if rules is None else rules
+    problems: list[str] = []
+    seen: set[type[BaseModel]] = set()
+
+    def walk(m: type[BaseModel]) -> None:
+        if m in seen:
+            return
+        seen.add(m)
+        table = rules.get(m, {})
+        for name, field in m.model_fields.items():
+            rule = table.get(name)
+            if rule is None:
+                problems.append(f"{m.__name__}.{name}")
+            elif rule.nested is not None:
+                walk(rule.nested)
+            elif _models_in(field.annotation) and not rule.whole:
+                problems.append(f"{m.__name__}.{name} (holds a model: its rule must combine "
+                                "it field by field or take it whole)")
+        problems.extend(f"{m.__name__}.{name} (a rule of no field)" for name in table
+                        if name not in m.model_fields)
+
+    walk(model)
+    return problems
+
+
+if _missing := missing_rules():
+    raise TypeError("fields of the report without a rule for combining a long record's "
+                    f"segments: {', '.join(_missing)}; give each a Rule in "
+                    "diagnostics.segmented.RULES (and a row in docs/diagnostics.md, \"Long "
+                    "records\")")
+
+
 def combine_reports(segments: list[_Segment], skipped: list[str], duration_s: float,
                     segment_samples: int, merged_tail: bool) -> DiagnosisReport:
-    """One report of the segments' reports by the majority rule (module docstring).
+    """One report of the segments' reports, every field by its rule in :data:`RULES`.
 
     ``skipped`` are the warnings of segments left out, ``duration_s`` the whole record's length
     (s), ``segment_samples`` the segments' length and ``merged_tail`` whether a short last
     stretch joined the last segment (both for the note that opens the warnings).
     """
-    first = segments[0].report
-    attributions, ambiguities, notes = _vote(segments)
-    warnings = [_segments_note(segments, segment_samples, merged_tail, first), *notes,
-                *skipped, *_each_once(segments, "warnings")]
-    ambiguities.extend(_each_once(segments, "ambiguities"))
-    reports = [s.report for s in segments]
-    revs = round(sum(r.record.revolutions for r in reports), 3)
-    speed_sources = {r.record.speed_source for r in reports}
-    record = RecordSummary(
-        format=first.record.format, sample_rate_hz=first.record.sample_rate_hz,
-        duration_s=duration_s,
-        carrier_revolutions=revs if first.record.carrier_revolutions else 0.0,
-        speed_source="tachometer" if speed_sources == {"tachometer"} else "declared",
-        reference_shaft=first.record.reference_shaft, revolutions=revs,
-        source=first.record.source)
-    keys = list(dict.fromkeys(k for r in reports for k in r.indicators))
-    indicators = {k: float(np.median([r.indicators[k] for r in reports if k in r.indicators]))
-                  for k in keys}
-    ranked = sorted(attributions, key=lambda a: (a.confidence, max(
-        (e.snr_db for e in a.evidence), default=-math.inf)), reverse=True)
-    return DiagnosisReport(record=record, orders=first.orders, attributions=tuple(ranked),
-                           ambiguities=tuple(ambiguities), warnings=tuple(warnings),
-                           indicators=indicators, families=_families(reports),
-                           healthy=not ranked)
+    whole = _Combination(segments, skipped, duration_s, segment_samples, merged_tail)
+    return combine_fields(DiagnosisReport, Group(tuple(s.report for s in segments),
+                                                 tuple(segments), whole))
 
 
-def _vote(segments: list[_Segment]) -> tuple[list[Attribution], list[str], list[str]]:
+@dataclass(frozen=True)
+class _Vote:
+    """The majority rule's attributions, and its ambiguities and notes."""
+
+    attributions: tuple[Attribution, ...]
+    ambiguities: tuple[str, ...]
+    notes: tuple[str, ...]
+
+
+def _vote(whole: _Combination) -> _Vote:
     """Attributions of a majority of the segments; ambiguities and notes of the rest."""
+    segments = whole.segments
     k_total = len(segments)
     found: dict[tuple[str, str], list[tuple[_Segment, Attribution]]] = defaultdict(list)
     for seg in segments:
@@ -339,66 +691,35 @@ def _vote(segments: list[_Segment]) -> tuple[list[Attribution], list[str], list[
                 "attributed; a fault that comes and goes with the load, or a chance detection "
                 "- compare a repeated record")
             continue
-        confidences = [a.confidence for _, a in hits] + [0.0] * (k_total - len(hits))
-        planets = Counter(a.planet for _, a in hits)
-        planet, votes = planets.most_common(1)[0]
-        if 2 * votes <= len(hits):
-            planet = None
+        planets = [a.planet for _, a in hits]
+        planet, majority = _majority(planets)
+        if not majority:
             ambiguities.append(
                 f"the {label} is found in {len(hits)} of {k_total} segments but they name "
                 "different planets: " + "; ".join(
                     f"{'no planet' if p is None else f'planet {p}'} in segments "
                     f"{_numbers([s.number for s, a in hits if a.planet == p])}"
-                    for p in sorted(planets, key=lambda p: (p is None, p or 0))))
-            pool = hits
-        else:
-            pool = [(s, a) for s, a in hits if a.planet == planet]
-        _, strongest = max(pool, key=lambda h: max((e.snr_db for e in h[1].evidence),
-                                                   default=-math.inf))
-        attributions.append(strongest.model_copy(update={
-            "planet": planet, "confidence": round(float(statistics.median(confidences)), 4)}))
+                    for p in sorted(set(planets), key=lambda p: (p is None, p or 0))))
+        pool = [i for i, (_, a) in enumerate(hits) if not majority or a.planet == planet]
+        strongest = max(pool, key=lambda i: max((e.snr_db for e in hits[i][1].evidence),
+                                                default=-math.inf))
+        attributions.append(combine_fields(Attribution, Group(
+            tuple(a for _, a in hits), tuple(s for s, _ in hits), whole, strongest)))
+        planet = planet if majority else None
         name = label if planet is None or source != "planet" else f"planet {planet} run-out"
         notes.append(f"{name} found in {len(hits)} of {k_total} segments ({_numbers(numbers)}); "
                      "its confidence is the median over the segments, its evidence that of "
                      "the strongest")
-    return attributions, ambiguities, notes
+    return _Vote(tuple(attributions), tuple(ambiguities), tuple(notes))
 
 
-def _each_once(segments: list[_Segment], field: str) -> list[str]:
-    """Each distinct message of the segments once, with the segments it came from."""
-    where: dict[str, list[int]] = defaultdict(list)
-    for seg in segments:
-        for text in getattr(seg.report, field):
-            where[text].append(seg.number)
-    k_total = len(segments)
-    return [text if len(numbers) == k_total else f"{_numbers(numbers, True)}: {text}"
-            for text, numbers in where.items()]
-
-
-def _families(reports: list[DiagnosisReport]) -> tuple[FamilySummary, ...]:
-    """Each member's family figures, the medians over the segments."""
-    out = []
-    for i, fam in enumerate(reports[0].families):
-        same = [r.families[i] for r in reports if len(r.families) > i
-                and r.families[i].member == fam.member]
-        snrs = [f.strongest_snr_db for f in same if f.strongest_snr_db is not None]
-        out.append(fam.model_copy(update={
-            "lines_tested": int(round(statistics.median(f.lines_tested for f in same))),
-            "lines_significant": int(round(statistics.median(f.lines_significant
-                                                             for f in same))),
-            "energy_ratio": float(statistics.median(f.energy_ratio for f in same)),
-            "strongest_snr_db": round(float(statistics.median(snrs)), 2) if snrs else None}))
-    return tuple(out)
-
-
-def _segments_note(segments: list[_Segment], segment_samples: int, merged_tail: bool,
-                   first: DiagnosisReport) -> str:
-    fs = first.record.sample_rate_hz
-    text = (f"diagnosed in {len(segments)} segments of about {segment_samples / fs:.1f} s "
-            f"({segment_samples} samples, DiagnosisSettings.max_segment_samples or the "
-            "resolution's minimum): the order resolution is a segment's, and a member is "
-            "attributed when most segments find it")
-    if merged_tail:
+def _segments_note(whole: _Combination) -> str:
+    fs = whole.segments[0].report.record.sample_rate_hz
+    text = (f"diagnosed in {len(whole.segments)} segments of about "
+            f"{whole.segment_samples / fs:.1f} s ({whole.segment_samples} samples, "
+            "DiagnosisSettings.max_segment_samples or the resolution's minimum): the order "
+            "resolution is a segment's, and a member is attributed when most segments find it")
+    if whole.merged_tail:
         text += "; the short last stretch was joined to the last segment"
     return text
 
