@@ -393,7 +393,7 @@ def _median(digits: int | None = None, integer: bool = False) -> Rule:
         return int(round(mid)) if integer else mid if digits is None else round(mid, digits)
     what = ", rounded to a whole number" if integer else (
         f" ({digits} decimals)" if digits is not None else "")
-    return Rule(f"median over the segments (those giving one){what}", combine)
+    return Rule(f"median over the segments that give one{what}", combine)
 
 
 def _keyed(model: type[BaseModel], key: Callable[[Any], Any], text: str) -> Rule:
@@ -631,6 +631,9 @@ def missing_rules(model: type[BaseModel] = DiagnosisReport,
             if rule is None:
                 problems.append(f"{m.__name__}.{name}")
             elif rule.nested is not None:
+                if rule.nested not in _models_in(field.annotation):
+                    problems.append(f"{m.__name__}.{name} (its rule combines a "
+                                    f"{rule.nested.__name__}, which the field does not hold)")
                 walk(rule.nested)
             elif _models_in(field.annotation) and not rule.whole:
                 problems.append(f"{m.__name__}.{name} (holds a model: its rule must combine "

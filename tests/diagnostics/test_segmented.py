@@ -170,3 +170,31 @@ def test_pieces_longer_than_a_segment_are_cut_and_short_ones_joined() -> None:
     report = diagnose_segments(parts, CONTEXT, settings=SETTINGS).report
     assert "diagnosed in 4 segments" in report.warnings[0]
     assert report.record.duration_s == pytest.approx(sum(sizes) / FS)
+
+
+@pytest.mark.parametrize("fault", [None, PLANET_1], ids=["healthy", "planet 1"])
+def test_a_long_record_is_judged_as_the_same_record_diagnosed_whole(fault: RunOut | None
+                                                                    ) -> None:
+    """Three segments against the record diagnosed whole: the same fields, members, unjudged
+    ring (held, no baseline), judged members, qualification, speed method, and the carrier's
+    10 rev/s within 0.5 %."""
+    record = piece(fault, 0, 3 * SEGMENT)
+    whole = diagnose(record, CONTEXT, settings=SETTINGS).report
+    long = diagnose_segments(record, CONTEXT, settings=SETTINGS).report
+    assert "diagnosed in 3 segments" in long.warnings[0]
+    assert long.model_dump().keys() == whole.model_dump().keys()
+    assert [(a.source, a.planet) for a in long.attributions] == \
+        [(a.source, a.planet) for a in whole.attributions] == \
+        ([] if fault is None else [("planet", 1)])
+    assert [u.member for u in long.unjudged] == [u.member for u in whole.unjudged] == ["ring"]
+    assert long.unjudged == whole.unjudged
+    assert long.judged_members == whole.judged_members == ("sun", "planet")
+    assert long.healthy == whole.healthy == (fault is None)
+    assert long.healthy_qualification == whole.healthy_qualification
+    assert (long.healthy_qualification is None) == (fault is not None)
+    assert long.record.speed_source == whole.record.speed_source == "tachometer"
+    assert long.record.speed_method == whole.record.speed_method == "tachometer"
+    assert long.record.speed_hz == pytest.approx(CARRIER_HZ, rel=5e-3)
+    assert long.record.speed_hz == pytest.approx(whole.record.speed_hz, rel=5e-3)
+    assert [f.member for f in long.families] == [f.member for f in whole.families]
+    assert long.orders == whole.orders
