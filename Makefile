@@ -32,6 +32,7 @@ bench: install
 	$(PY) bench/diagnose.py
 	$(PY) bench/attribution.py
 	$(PY) bench/long_records.py
+	$(PY) bench/long_report.py
 	$(PY) bench/dataset.py
 
 lint: install

@@ -378,12 +378,12 @@ STRONGEST = Rule("the strongest segment's (highest line SNR, among those naming 
                  "chosen)", lambda v, g, d: v[g.representative], whole=True)
 
 
-def _total(digits: int) -> Rule:
+def summed(digits: int) -> Rule:
     return Rule(f"summed over the segments ({digits} decimals)",
                 lambda v, g, d: round(float(sum(v)), digits))
 
 
-def _median(digits: int | None = None, integer: bool = False) -> Rule:
+def median_of(digits: int | None = None, integer: bool = False) -> Rule:
     """The median of the segments' values that are not None (None when all are)."""
     def combine(values: list[Any], group: Group, done: dict[str, Any]) -> Any:
         given = [x for x in values if x is not None]
@@ -396,7 +396,7 @@ def _median(digits: int | None = None, integer: bool = False) -> Rule:
     return Rule(f"median over the segments that give one{what}", combine)
 
 
-def _keyed(model: type[BaseModel], key: Callable[[Any], Any], text: str) -> Rule:
+def keyed(model: type[BaseModel], key: Callable[[Any], Any], text: str) -> Rule:
     """A tuple of ``model``: the segments' elements grouped by ``key`` (in order of first
     appearance), each group combined field by field."""
     def combine(values: list[Any], group: Group, done: dict[str, Any]) -> tuple:
@@ -410,7 +410,7 @@ def _keyed(model: type[BaseModel], key: Callable[[Any], Any], text: str) -> Rule
     return Rule(text, combine, nested=model)
 
 
-def _fieldwise(model: type[BaseModel], name: str) -> Rule:
+def fieldwise(model: type[BaseModel], name: str) -> Rule:
     return Rule(f"combined field by field ({model.__name__} rules)",
                 lambda v, g, d: combine_fields(model, g.part(name)), nested=model)
 
@@ -491,7 +491,7 @@ def _unjudged(values: list[Any], group: Group, done: dict[str, Any]) -> tuple:
     return verdict(done["attributions"], each).unjudged
 
 
-_EACH_UNJUDGED = _keyed(UnjudgedMember, lambda u: u.member, "each member unjudged in a segment")
+_EACH_UNJUDGED = keyed(UnjudgedMember, lambda u: u.member, "each member unjudged in a segment")
 
 
 def _verdict(field: str) -> Rule:
@@ -504,7 +504,7 @@ def _verdict(field: str) -> Rule:
 #: (docs/diagnostics.md, "Long records"). A field without a rule is an error at import.
 RULES: dict[type[BaseModel], dict[str, Rule]] = {
     DiagnosisReport: {
-        "record": _fieldwise(RecordSummary, "record"),
+        "record": fieldwise(RecordSummary, "record"),
         "orders": SAME,
         "attributions": Rule(
             "the majority rule: a member (and method) attributed in more than K/2 of the K "
@@ -525,7 +525,7 @@ RULES: dict[type[BaseModel], dict[str, Rule]] = {
                              *_each_once("warnings")(v, g, d))),
         "indicators": Rule("each indicator the median over the segments that give it",
                            _indicators),
-        "families": _keyed(FamilySummary, lambda f: f.member,
+        "families": keyed(FamilySummary, lambda f: f.member,
                            "each member's, combined field by field (FamilySummary rules) over "
                            "the segments that list it"),
         "unjudged": Rule(
@@ -536,7 +536,7 @@ RULES: dict[type[BaseModel], dict[str, Rule]] = {
         "healthy": _verdict("healthy"),
         "judged_members": _verdict("judged_members"),
         "healthy_qualification": _verdict("healthy_qualification"),
-        "known_lines": _keyed(KnownLineSummary, lambda k: (k.label, k.source),
+        "known_lines": keyed(KnownLineSummary, lambda k: (k.label, k.source),
                               "each line (label and source), combined field by field "
                               "(KnownLineSummary rules) over the segments that list it"),
     },
@@ -545,12 +545,12 @@ RULES: dict[type[BaseModel], dict[str, Rule]] = {
         "sample_rate_hz": SAME,
         "duration_s": Rule("the record's length: every segment's duration summed, those left "
                            "out included", lambda v, g, d: g.whole.duration_s),
-        "carrier_revolutions": _total(3),
+        "carrier_revolutions": summed(3),
         "speed_source": Rule("tachometer when every segment's is, else declared",
                              lambda v, g, d: "tachometer" if set(v) == {"tachometer"}
                              else "declared"),
         "reference_shaft": SAME,
-        "revolutions": _total(3),
+        "revolutions": summed(3),
         "source": SAME,
         "speed_hz": Rule("the record's mean speed: the segments' revolutions summed over the "
                          "time they took (their speeds weighted harmonically by revolutions; "
@@ -576,10 +576,10 @@ RULES: dict[type[BaseModel], dict[str, Rule]] = {
     FamilySummary: {
         "member": SAME,
         "order": SAME,
-        "lines_tested": _median(integer=True),
-        "lines_significant": _median(integer=True),
-        "energy_ratio": _median(),
-        "strongest_snr_db": _median(2),
+        "lines_tested": median_of(integer=True),
+        "lines_significant": median_of(integer=True),
+        "energy_ratio": median_of(),
+        "strongest_snr_db": median_of(2),
         "judgeable": Rule("judgeable only when judgeable in every segment that lists it",
                           lambda v, g, d: all(v)),
         "detection_rule": Rule("the value of most segments (null counts; a tie: the earliest "
@@ -591,11 +591,11 @@ RULES: dict[type[BaseModel], dict[str, Rule]] = {
                        "prefixed with its segments", _each_text),
     },
     KnownLineSummary: {
-        "order": _median(6),
+        "order": median_of(6),
         "label": SAME,
         "source": SAME,
-        "amplitude": _median(),
-        "snr_db": _median(),
+        "amplitude": median_of(),
+        "snr_db": median_of(),
         "explains": Rule("every candidate any segment's line explains, in order of first "
                          "appearance", _union),
     },
