@@ -25,7 +25,9 @@ Stages (each returns a typed result; every threshold is a field of
    :func:`check_same_gearbox`, :func:`check_same_speed`), or the statement that it cannot be
    judged.
 7. :func:`indicators`: condition indicators of the synchronous average.
-8. :func:`assemble_report`: the :class:`~diagnostics.report.DiagnosisReport`.
+8. :func:`assemble_report`: the :class:`~diagnostics.report.DiagnosisReport`, attributions ranked
+   (:func:`rank_attributions`) and the verdict fields derived (:func:`verdict`), both shared with
+   the combination of a long record's segments (:mod:`diagnostics.segmented`).
 
 The Hann order spectrum serves the plots only (the families are fitted on the DFT of the record):
 :attr:`Diagnosis.spectrum` computes it on first use, so a diagnosis that is not plotted does not
