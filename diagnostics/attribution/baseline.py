@@ -19,9 +19,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import erfcx
 
 from diagnostics.attribution.families import FamilyAnalysis
-from diagnostics.attribution.line_statistics import noise_probability
+from diagnostics.attribution.line_statistics import (
+    best_top_sum,
+    log10_noise_probability,
+    noise_probability,
+)
 from diagnostics.report import Attribution, BaselineComparison, Evidence
 from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 
@@ -144,10 +149,15 @@ def _line_z(residual: np.ndarray, jac: np.ndarray, cov: np.ndarray, sigma2: np.n
 class BaselineChange:
     """Grid lines that changed against the baseline record once the common gain is out.
 
-    ``lines``: the strongest changes as evidence; ``relative_change``: the RMS residual of all
-    the lines compared over the RMS of the fitted lines; ``lines_compared``: how many were
-    compared (the number of chances noise had); ``changed``: enough lines changed to report a
-    run-out; ``fit``: the gain and slope taken out; ``changed_lines``: how many lines changed.
+    ``lines``: the evidence (the energy detector's summed change first when it detected, then the
+    strongest changed or summed lines); ``relative_change``: the RMS residual of all the lines
+    compared over the RMS of the fitted lines; ``lines_compared``: how many were compared (the
+    number of chances noise had); ``changed``: a run-out is reported (``rule`` says by which
+    test: ``"changed lines"`` or ``"summed change"``); ``fit``: the gain and slope taken out;
+    ``changed_lines``: how many lines changed on their own; ``p_noise`` and ``log10_p_noise``:
+    the chance that noise gives the detecting statistics (the smaller of the strongest changed
+    line's among the lines compared and the summed change's; the log computed in log space,
+    unsaturated).
     """
 
     lines: tuple[Evidence, ...]
@@ -156,6 +166,9 @@ class BaselineChange:
     lines_compared: int = 0
     fit: GainFit | None = None
     changed_lines: int = 0
+    rule: str | None = None
+    p_noise: float = 1.0
+    log10_p_noise: float = 0.0
 
 
 def grid_lines(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEFAULT_SETTINGS
@@ -170,15 +183,43 @@ def grid_lines(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEFAULT_S
     return orders, 2.0 * fit.dft[orders * r] / m, 2.0 * fit.harmonics[1].bin_noise / m
 
 
+def exp_equivalent(z: np.ndarray, complex_gain: bool) -> np.ndarray:
+    """Each line's statistic as the ``Exp(1)`` power of the same noise tail: ``z^2`` for complex
+    amplitudes (``z^2 ~ Exp(1)``), ``-ln erfc(z) = z^2 - ln erfcx(z)`` for magnitudes
+    (``P(z_k > z) = erfc(z)``; the probability integral transform, written with the scaled
+    ``erfcx`` so that a clear line keeps its value)."""
+    z = np.asarray(z, dtype=float)
+    return z ** 2 if complex_gain else z ** 2 - np.log(erfcx(z))
+
+
 def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_label: str,
                     use_phase: bool = True,
                     settings: DiagnosisSettings = DEFAULT_SETTINGS) -> BaselineChange:
     """Compare the shape of the healthy-grid lines ``H_m + k`` of a record with its baseline's.
 
     The lines within the planet-pass spread (:func:`grid_lines`) are fitted as the baseline's
-    times a common gain and slope (:func:`fit_common_gain`); a line counts as changed when its
-    residual is at least ``baseline_min_change`` of the mesh line and ``baseline_min_z`` times
-    its own standard deviation under noise (the two records' noise less what the fit absorbed).
+    times a common gain and slope (:func:`fit_common_gain`); what the fit leaves of a line is
+    judged only when it is at least ``baseline_min_change`` of the mesh line (a guard against
+    the differences of two healthy records the fit cannot take out). Two tests, either of which
+    reports a run-out:
+
+    - changed lines: ``baseline_min_lines`` lines at ``baseline_min_z`` times their own noise;
+    - summed change (an energy detector, as the families'): the ``K`` strongest residual powers
+      ``y_k`` (:func:`exp_equivalent`, ``Exp(1)`` under noise; 0 under the floor), ``K`` in
+      ``energy_top_k``, summed and judged against the null of the top-``K`` sum of as many
+      independent ``Exp(1)`` as lines compared
+      (:func:`~diagnostics.attribution.line_statistics.best_top_sum`, Bonferroni over the
+      ``K``), at ``energy_false_alarm``. A change spread over several lines, none of which
+      stands out alone, is found so.
+
+    The fitted parameters take three real degrees of freedom of the ``2 M`` (magnitudes: two of
+    ``M``): each ``z_k`` is studentised with its own residual covariance (the parameters'
+    uncertainty carried to the line), so each ``y_k`` is exactly ``Exp(1)`` at the margin, and
+    the null treats the ``M`` as independent. They are not quite (they share the fit): the
+    residual's projection makes them slightly negatively dependent, which thins the top-``K``
+    sum's tail (``tests/diagnostics/attribution/test_baseline.py`` measures the false-alarm
+    rate under noise alone at or below the designed one).
+
     With a tachometer on both records (``use_phase``) the complex amplitudes are compared: the
     carrier angle fixes the phase of every grid line (the gear train is a rigid kinematic
     chain), and a modulation in quadrature with a line changes its phase more than its
@@ -202,22 +243,43 @@ def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_lab
     fit = fit_common_gain(a, b, (orders - mesh_order) / mesh_order, noise_a, noise_b)
     delta = np.abs(fit.residual)
     z = fit.z
-    changed = (delta >= settings.baseline_min_change * record.fit.mesh_amplitude) & \
-        (z >= settings.baseline_min_z)
-    lines = []
-    for h, d, zk in zip(orders[changed], delta[changed], z[changed], strict=True):
-        sign = "+" if h >= mesh_order else "-"
-        snr = 20.0 * math.log10(max(zk, 1e-300))
-        lines.append(Evidence(order=float(h), family=f"change of H_m {sign} "
-                              f"{abs(h - mesh_order):g} ({member_label} run-out)",
-                              amplitude=float(d),
-                              snr_db=round(min(snr, settings.baseline_snr_cap_db), 2),
-                              kind="baseline-change"))
+    above_floor = delta >= settings.baseline_min_change * record.fit.mesh_amplitude
+    changed = above_floor & (z >= settings.baseline_min_z)
+    y = np.where(above_floor, exp_equivalent(z, use_phase), 0.0)
+    m = int(orders.size)
+    energy = best_top_sum(y, settings.energy_top_k)
+    strongest = 10.0 * math.log10(float(y[changed].max())) if changed.any() else -math.inf
+    p_noise = min(noise_probability(strongest, m), energy.p_noise)
+    log10_p = min(log10_noise_probability(strongest, m), energy.log10_p_noise)
+    rule = "changed lines" if int(changed.sum()) >= settings.baseline_min_lines else \
+        "summed change" if energy.p_noise <= settings.energy_false_alarm else None
+    summed = np.argsort(-y, kind="stable")[:energy.k] if rule == "summed change" else []
+    shown = sorted(set(np.flatnonzero(changed)) | set(summed), key=lambda i: -y[i])
+    lines = [_line_evidence(float(orders[i]), mesh_order, float(delta[i]), float(z[i]),
+                            member_label, settings) for i in shown[:settings.evidence_lines]]
+    if rule == "summed change":
+        lines.insert(0, Evidence(
+            order=float(orders[summed[0]]),
+            family=f"summed change of the {energy.k} strongest grid lines H_m + k "
+                   f"({member_label} run-out)",
+            amplitude=float(np.sqrt(np.sum(delta[summed] ** 2))),
+            snr_db=round(10.0 * math.log10(energy.total), 2), kind="summed-power",
+            lines=int(energy.k), p_noise=float(f"{energy.p_noise:.3g}")))
     total = float(np.sum(np.abs(fit.fitted) ** 2))
     rel = math.sqrt(float(np.sum(delta ** 2)) / total) if total > 0 else 0.0
-    strongest = sorted(lines, key=lambda e: e.snr_db, reverse=True)[:settings.evidence_lines]
-    return BaselineChange(tuple(strongest), rel, len(lines) >= settings.baseline_min_lines,
-                          int(orders.size), fit, len(lines))
+    return BaselineChange(tuple(lines), rel, rule is not None, m, fit, int(changed.sum()), rule,
+                          p_noise, log10_p)
+
+
+def _line_evidence(order: float, mesh_order: float, amplitude: float, z: float,
+                   member_label: str, settings: DiagnosisSettings) -> Evidence:
+    """One grid line's change as an evidence entry (``snr_db``: ``20 log10 z``, capped)."""
+    sign = "+" if order >= mesh_order else "-"
+    snr = 20.0 * math.log10(max(z, 1e-300))
+    return Evidence(order=order, family=f"change of H_m {sign} {abs(order - mesh_order):g} "
+                    f"({member_label} run-out)", amplitude=amplitude,
+                    snr_db=round(min(snr, settings.baseline_snr_cap_db), 2),
+                    kind="baseline-change")
 
 
 def comparison_summary(change: BaselineChange, mesh_order: float, use_phase: bool,
@@ -249,6 +311,16 @@ def gain_warning(comparison: BaselineComparison,
             "or a remounted sensor; taken out before the held member is judged")
 
 
+#: Why a held member is not judged when only the lines' magnitudes can be compared. In the
+#: simulator a held ring's run-out leaves its magnitudes' shape 11-12 dB under its complex
+#: shape change (a 20 um run-out at 50 dB: 16 dB over the lines' noise, against 28 dB with the
+#: phases), and an unknown carrier-angle offset between the records (a phase linear in the
+#: order) would take the same share out of the complex comparison: a healthy-looking record
+#: says nothing of the held member then.
+MAGNITUDES_ONLY = ("only line magnitudes can be compared without a carrier tachometer on both "
+                   "records; a held member's run-out that moves the lines' phases is not seen")
+
+
 @dataclass(frozen=True)
 class HeldMemberJudgement:
     """The held members' attributions (against a baseline) and what could not be judged
@@ -269,10 +341,12 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
                        speed_ratio: float | None = None) -> HeldMemberJudgement:
     """Each held member: a baseline-change attribution, or the statement that it cannot be judged.
 
-    The confidence of a change is one minus the chance that noise gives its strongest changed
-    line among all the lines compared (:func:`~diagnostics.attribution.line_statistics.
-    noise_probability`). ``speed_ratio`` (the record's mean speed over the baseline's) is only
-    reported.
+    The confidence of a change is one minus the chance that noise gives its detecting statistics
+    (:attr:`BaselineChange.p_noise`), its ``score_log10_p_noise`` that chance's ``log10``,
+    unsaturated. Without phases (``use_phase`` False) a held member with no change is reported
+    unjudged (:data:`MAGNITUDES_ONLY`): its run-out is mostly a phase that grows across the
+    band, which magnitudes do not show. ``speed_ratio`` (the record's mean speed over the
+    baseline's) is only reported.
     """
     attributions: list[Attribution] = []
     ambiguities: list[str] = []
@@ -293,10 +367,11 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
             comparison = comparison_summary(change, record.orders.mesh, use_phase, speed_ratio)
             notes = [n for n in (gain_warning(comparison, settings),) if n]
         if change.changed:
-            strongest = max(e.snr_db for e in change.lines)
-            confidence = 1.0 - noise_probability(strongest, change.lines_compared)
             attributions.append(Attribution(
-                source=m, planet=None, confidence=round(confidence, 4), modulation="am",
-                evidence=change.lines, method="baseline-change"))
+                source=m, planet=None, confidence=round(1.0 - change.p_noise, 4),
+                modulation="am", evidence=change.lines, method="baseline-change",
+                score_log10_p_noise=round(change.log10_p_noise, 4)))
+        elif not use_phase:
+            unjudged.append((m, MAGNITUDES_ONLY))
     return HeldMemberJudgement(tuple(attributions), tuple(ambiguities), tuple(unjudged),
                                comparison, tuple(notes))

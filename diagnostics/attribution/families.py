@@ -104,13 +104,12 @@ import numpy as np
 
 from diagnostics.attribution.line_fit import LineFit, fit_lines
 from diagnostics.attribution.line_statistics import (
+    best_top_sum,
     drift_leakage,
     exp_equivalent_db,
     log10_noise_probability,
     noise_probability,
     phase_noise_spread,
-    top_sum_log_survival,
-    top_sum_survival,
 )
 from diagnostics.kinematics import GearSet
 from diagnostics.known_lines import KnownLine
@@ -782,20 +781,17 @@ def energy_p_value(first_order: list[LineReading],
 
 def summed_power(first_order: list[LineReading] | tuple[LineReading, ...],
                  settings: DiagnosisSettings = DEFAULT_SETTINGS) -> SummedPower:
-    """The energy detector of :func:`energy_p_value`, with the lines and sum of its best K."""
+    """The energy detector of :func:`energy_p_value`, with the lines and sum of its best K
+    (:func:`~diagnostics.attribution.line_statistics.best_top_sum`)."""
     finite = sorted((r for r in first_order if math.isfinite(r.detection_db)),
                     key=lambda r: r.detection_db, reverse=True)
-    y = np.array([10.0 ** (r.detection_db / 10.0) for r in finite])
-    m = y.size
-    ks = [k for k in settings.energy_top_k if k < m]
-    if not ks:
+    best = best_top_sum(np.array([10.0 ** (r.detection_db / 10.0) for r in finite]),
+                        settings.energy_top_k)
+    if best.k == 0:
         return SummedPower((), -math.inf, 1.0)
-    tails = {k: top_sum_survival(float(y[:k].sum()), k, m) for k in ks}
-    best = min(ks, key=lambda k: tails[k])
-    total = float(y[:best].sum())
-    return SummedPower(tuple(finite[:best]),
-                       10.0 * math.log10(total) if total > 0 else -math.inf,
-                       min(1.0, len(ks) * tails[best]))
+    return SummedPower(tuple(finite[:best.k]),
+                       10.0 * math.log10(best.total) if best.total > 0 else -math.inf,
+                       best.p_noise)
 
 
 def summed_log10_p_noise(first_order: list[LineReading] | tuple[LineReading, ...],
@@ -803,13 +799,9 @@ def summed_log10_p_noise(first_order: list[LineReading] | tuple[LineReading, ...
     """``log10`` of :func:`summed_power`'s ``p_noise`` (Bonferroni over the K tried), computed in
     log space (:func:`~diagnostics.attribution.line_statistics.top_sum_log_survival`) so that a
     clear family keeps a finite, unsaturated figure; at most 0."""
-    y = np.sort(np.array([10.0 ** (r.detection_db / 10.0) for r in first_order
-                          if math.isfinite(r.detection_db)]))[::-1]
-    ks = [k for k in settings.energy_top_k if k < y.size]
-    if not ks:
-        return 0.0
-    best = min(top_sum_log_survival(float(y[:k].sum()), k, int(y.size)) for k in ks)
-    return min(0.0, math.log10(len(ks)) + best / math.log(10.0))
+    y = np.array([10.0 ** (r.detection_db / 10.0) for r in first_order
+                  if math.isfinite(r.detection_db)])
+    return best_top_sum(y, settings.energy_top_k).log10_p_noise
 
 
 def coinciding(member_orders: Mapping[str, float], a: str, b: str) -> bool:

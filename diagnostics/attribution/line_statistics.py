@@ -45,6 +45,7 @@ family are not quite independent: the energy detector treats them as independent
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq
@@ -233,6 +234,45 @@ def top_sum_log_survival(s: float, k: int, m: int) -> float:
     if bracket <= 0.0:
         return min(0.0, float(norm.logsf(r)))
     return min(0.0, float(norm.logpdf(r)) + math.log(bracket))
+
+
+@dataclass(frozen=True)
+class TopSum:
+    """The energy detector's best figure over the K tried (:func:`best_top_sum`).
+
+    ``k``: lines summed (0 when no K could be tried); ``total``: their summed power
+    ``sum y``; ``p_noise``: the smallest tail over the K tried, times their number (Bonferroni);
+    ``log10_p_noise``: its ``log10`` computed in log space (unsaturated, at most 0).
+    """
+
+    k: int
+    total: float
+    p_noise: float
+    log10_p_noise: float
+
+
+def best_top_sum(y: np.ndarray, ks: tuple[int, ...]) -> TopSum:
+    """The energy detector on ``m`` powers ``y`` (each ``Exp(1)`` under noise): for each ``K`` of
+    ``ks`` below ``m`` the sum of the ``K`` largest against its null among the ``m``
+    (:func:`top_sum_survival`), the smallest tail times the number of ``K`` tried.
+
+    Parameters
+    ----------
+    y : ndarray
+        ``Exp(1)``-equivalent powers of the lines tested (power ratios, not dB; finite).
+    ks : tuple of int
+        The ``K`` to try (``energy_top_k``).
+    """
+    y = np.sort(np.asarray(y, dtype=float))[::-1]
+    m = int(y.size)
+    tried = [k for k in ks if k < m]
+    if not tried:
+        return TopSum(0, 0.0, 1.0, 0.0)
+    tails = {k: top_sum_survival(float(y[:k].sum()), k, m) for k in tried}
+    best = min(tried, key=lambda k: tails[k])
+    log_tail = min(top_sum_log_survival(float(y[:k].sum()), k, m) for k in tried)
+    return TopSum(best, float(y[:best].sum()), min(1.0, len(tried) * tails[best]),
+                  min(0.0, math.log10(len(tried)) + log_tail / math.log(10.0)))
 
 
 def _lugannani_rice_terms(s: float, w: np.ndarray) -> tuple[float | None, float]:

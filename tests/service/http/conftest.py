@@ -44,14 +44,21 @@ DURATION_S = 3.0
 SAMPLE_RATE_HZ = 12_000.0
 #: Housing noise about 30 dB under each set's signal (rms 14.5 and 7.7 m/s^2 at these speeds).
 NOISE_RMS = {"paper": 0.45, "sun-fixed": 0.25}
+#: The held-ring pair (a record and its healthy baseline) is quieter, 50 dB under the signal: a
+#: held ring's 20 um run-out changes the grid lines' shape by 28 dB over their noise there, but
+#: only by 8 dB at 30 dB, under what any shape comparison can tell from noise
+#: (docs/diagnostics.md, "6. The held member").
+QUIET_NOISE_RMS = 0.045
 
 
 def scenario_data(gearset: str, faults: list[dict[str, Any]], *, duration_s: float = DURATION_S,
-                  seed: int = 1) -> dict[str, Any]:
-    """A scenario (JSON form) on one of :data:`GEARSETS`, physical convention, housing noise."""
+                  seed: int = 1, noise_rms_m_s2: float | None = None) -> dict[str, Any]:
+    """A scenario (JSON form) on one of :data:`GEARSETS`, physical convention, housing noise
+    (the set's :data:`NOISE_RMS` unless given)."""
+    noise = NOISE_RMS[gearset] if noise_rms_m_s2 is None else noise_rms_m_s2
     return {**copy.deepcopy(GEARSETS[gearset]), "faults": faults,
             "sensor": {"sample_rate_hz": SAMPLE_RATE_HZ, "duration_s": duration_s,
-                       "tachometer": True, "noise_rms_m_s2": NOISE_RMS[gearset], "seed": seed}}
+                       "tachometer": True, "noise_rms_m_s2": noise, "seed": seed}}
 
 
 def free_port() -> int:
@@ -148,21 +155,22 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Recorded]:
 
     ``sun``, ``planet2``: the paper's set; ``ring-sun-fixed``: a ring run-out where the ring
     turns; ``ring`` and ``healthy``: a ring run-out of the paper's set (ring held: judged against
-    the healthy baseline) and that baseline.
+    the healthy baseline) and that baseline, both at :data:`QUIET_NOISE_RMS`.
     """
     cases = {
-        "sun": ("paper", [{"member": "sun", "runout_um": 20.0, "modulation": "am"}], 1),
+        "sun": ("paper", [{"member": "sun", "runout_um": 20.0, "modulation": "am"}], 1, None),
         "planet2": ("paper", [{"member": "planet", "planet": 2, "runout_um": 20.0,
-                               "modulation": "am"}], 2),
+                               "modulation": "am"}], 2, None),
         "ring-sun-fixed": ("sun-fixed", [{"member": "ring", "runout_um": 20.0,
-                                          "modulation": "am+fm"}], 3),
-        "ring": ("paper", [{"member": "ring", "runout_um": 20.0, "modulation": "am+fm"}], 4),
-        "healthy": ("paper", [], 99),
+                                          "modulation": "am+fm"}], 3, None),
+        "ring": ("paper", [{"member": "ring", "runout_um": 20.0, "modulation": "am+fm"}], 4,
+                 QUIET_NOISE_RMS),
+        "healthy": ("paper", [], 99, QUIET_NOISE_RMS),
     }
     out_dir = tmp_path_factory.mktemp("recordings")
     out = {}
-    for name, (gearset, faults, seed) in cases.items():
-        data = scenario_data(gearset, faults, seed=seed)
+    for name, (gearset, faults, seed, noise) in cases.items():
+        data = scenario_data(gearset, faults, seed=seed, noise_rms_m_s2=noise)
         record = simulate_recording(scenario_from_dict(data))
         mcap, csv = out_dir / f"{name}.mcap", out_dir / f"{name}.csv"
         write_recording(record, mcap)
