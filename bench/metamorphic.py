@@ -476,7 +476,29 @@ def _expect_same(name: str) -> Callable[[Report, list[Report], dict], Verdict]:
 
 
 def _expect_no_tachometer(original: Report, variants: list[Report], truth: dict) -> Verdict:
-    return _compare("no-tachometer", original, variants, planets=False, labels=_labels(variants))
+    """The member sources, a planet number kept or null; a member of the original that the
+    variant lists as unjudged is not applicable (the held member without a tachometer on both
+    records: only the lines' magnitudes can be compared, which do not show its run-out), and
+    the relation is not applicable when that leaves nothing to compare. A member a variant
+    names that the original does not is a violation still."""
+    if refusal(original) is not None or any(refusal(v) is not None for v in variants):
+        return _compare("no-tachometer", original, variants, planets=False,
+                        labels=_labels(variants))
+    unjudged = [{u.get("member"): u.get("reason") for u in v.get("unjudged", ())}
+                for v in variants]
+    excused = sorted({s for s, _ in members(original) if all(s in u for u in unjudged)})
+    if not excused:
+        return _compare("no-tachometer", original, variants, planets=False,
+                        labels=_labels(variants))
+    kept = {**original, "attributions": [a for a in original.get("attributions", ())
+                                         if a.get("source") not in excused]}
+    why = "; ".join(f"{s} unjudged in the variant ({unjudged[0][s]})" for s in excused)
+    verdict = _compare("no-tachometer", kept, variants, planets=False, labels=_labels(variants))
+    if verdict.status == "violated":
+        return replace(verdict, reason=f"{verdict.reason}; {why}")
+    if not members(kept):
+        return Verdict("no-tachometer", "not-applicable", why)
+    return replace(verdict, reason=f"{verdict.reason}; {why}")
 
 
 def _is_short(report: Report) -> str | None:

@@ -50,10 +50,13 @@ NOISE_SEEDS = {name: 11 + i for i, name in enumerate(RECORDS)}
 BASELINE_NOISE_SEED = 99
 
 #: Relations that fail on today's code for a record (xfail, strict: the fix makes them pass).
-KNOWN_FAILURES: dict[tuple[str, str], str] = {
-    ("no-tachometer", "ring-held-20um"):
-        "without a tachometer in either record the held ring's 20 um run-out is not found against "
-        "the baseline (the report names no member, the ring judged), with the tachometers it is",
+KNOWN_FAILURES: dict[tuple[str, str], str] = {}
+#: Relations that cannot apply to a record, with what their reason must say: without a tachometer
+#: on both records only the grid lines' magnitudes can be compared, which do not show the held
+#: ring's run-out (mostly a phase that grows across the band), so the variant lists the ring as
+#: unjudged instead of healthy, and the original's only member is left out of the comparison.
+NOT_APPLICABLE: dict[tuple[str, str], str] = {
+    ("no-tachometer", "ring-held-20um"): "ring unjudged in the variant (only line magnitudes",
 }
 
 
@@ -154,8 +157,12 @@ def test_relation_holds(relation: str, name: str, cases: dict[str, Path],
     gain x0.5..x2, the tachometer removed (planet naming aside), the start moved by a fraction of
     a carrier turn or the clock by 1000 s, each half of the record, an unrelated known line
     declared, another noise draw. Every relation applies to these records (each half holds the
-    revolutions the families need), so not-applicable is a failure too."""
+    revolutions the families need), so not-applicable is a failure too, except where
+    :data:`NOT_APPLICABLE` says why it cannot apply (and the verdict must say that)."""
     rng = np.random.default_rng([NOISE_SEEDS[name], len(relation)])
     [verdict] = check(cases[name], diagnose_case, [relation], rng, regenerate=regenerate,
                       out_dir=tmp_path, original=originals[name])
-    assert verdict.status == "holds", verdict.reason
+    if (why := NOT_APPLICABLE.get((relation, name))) is not None:
+        assert verdict.status == "not-applicable" and why in verdict.reason, verdict.reason
+    else:
+        assert verdict.status == "holds", verdict.reason

@@ -8,8 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from diagnostics.attribution.baseline import baseline_change, fit_common_gain, judge_held_members
+from diagnostics.attribution.baseline import (
+    MAGNITUDES_ONLY,
+    baseline_change,
+    exp_equivalent,
+    fit_common_gain,
+    judge_held_members,
+)
 from diagnostics.attribution.families import MemberOrders, family_evidence
+from diagnostics.attribution.line_statistics import best_top_sum
 from diagnostics.kinematics import GearSet
 from diagnostics.orders.order_tracking import AngleSignal
 
@@ -19,18 +26,19 @@ ORDERS = MemberOrders.of(PAPER)
 REVS, SPR = 24, 1024
 
 
-def record(ring_runout: float, seed: int) -> AngleSignal:
+def record(ring_runout: float, seed: int, noise: float = 1e-4) -> AngleSignal:
     """The in-phase set's mesh line through the four windows (1/2 - cos(8 pi theta)/2), its
-    amplitude modulated once per carrier revolution by ``ring_runout``, plus noise 1e-4."""
+    amplitude modulated once per carrier revolution by ``ring_runout``, plus white noise of
+    standard deviation ``noise`` per sample."""
     theta = np.arange(REVS * SPR) / SPR
     windows = 0.5 - 0.5 * np.cos(2 * math.pi * 4 * theta)
     x = windows * (1 + ring_runout * np.cos(2 * math.pi * theta)) * np.cos(2 * math.pi * 140 * theta)
-    x += 1e-4 * np.random.default_rng(seed).normal(size=x.size)
+    x += noise * np.random.default_rng(seed).normal(size=x.size)
     return AngleSignal(x, SPR, 0.0, SPR / 2.0, (10.0, 10.0), False, "tachometer")
 
 
-def analysis(ring_runout: float, seed: int):
-    return family_evidence(record(ring_runout, seed), ORDERS)
+def analysis(ring_runout: float, seed: int, noise: float = 1e-4):
+    return family_evidence(record(ring_runout, seed, noise), ORDERS)
 
 
 def test_the_ring_is_held_and_not_judgeable_on_its_own() -> None:
@@ -61,6 +69,77 @@ def test_a_changed_ring_is_attributed_against_the_baseline() -> None:
         ("ring", "baseline-change", "am")]
     assert judged.attributions[0].confidence == pytest.approx(1.0)
     assert judged.ambiguities == ()
+    # The raw score is unsaturated: H_m +/- 1 stand about 1e-2 / 4 over a line noise of 1.8e-6,
+    # z^2 ~ 2e6, so log10 p is of order -1e6, where the confidence is 1 to the last bit.
+    assert judged.attributions[0].score_log10_p_noise < -1e5
+
+
+#: Each of the changed lines of a 0.3 % AM under noise 1e-2 (line noise 1.8e-4 for the two
+#: records): H_m +/- 1 at 7.5e-4 (z ~ 4), H_m +/- 3, +/- 5 at 3.8e-4 (z ~ 2); the floor is
+#: 1.25e-4 (2.5e-4 of the mesh line 0.5).
+SPREAD_RUNOUT, SPREAD_NOISE = 0.003, 1e-2
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_change_spread_over_lines_is_found_by_its_summed_power(seed: int) -> None:
+    """No line reaches z = 4.5 (so the two-line rule finds nothing), but the summed power of the
+    strongest few is improbable under noise: the energy detector reports the run-out, its
+    summed change first in the evidence, with the noise probability of the top-K sum."""
+    change = baseline_change(analysis(SPREAD_RUNOUT, 10 + seed, SPREAD_NOISE),
+                             analysis(0.0, 50 + seed, SPREAD_NOISE), "ring")
+    assert change.changed and change.rule == "summed change" and change.changed_lines < 2
+    summed, *lines = change.lines
+    assert summed.kind == "summed-power" and summed.p_noise <= 1e-4
+    assert {139.0, 141.0} <= {e.order for e in lines[:summed.lines]}
+    assert change.log10_p_noise == pytest.approx(math.log10(change.p_noise), abs=1e-3)
+    healthy = baseline_change(analysis(0.0, 10 + seed, SPREAD_NOISE),
+                              analysis(0.0, 50 + seed, SPREAD_NOISE), "ring")
+    assert not healthy.changed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("magnitudes", [False, True])
+def test_the_summed_change_keeps_its_false_alarm_rate_under_noise(magnitudes: bool) -> None:
+    """Noise alone, gain and slope fitted: the energy detector's p-value (the top-K sum of the
+    residuals' Exp(1)-equivalent powers against K of 21 independent Exp(1), Bonferroni over the
+    K) falls under 1 % in at most 1 % of the draws. The residuals share the fit (three real
+    parameters of 42) and the null ignores that: their dependence only thins the tail, and the
+    Bonferroni factor over the K is conservative too (about 0.75 % here)."""
+    rng = np.random.default_rng(11)
+    p = []
+    for _ in range(3000):
+        truth = 0.3 * (rng.normal(size=OFFSETS.size) + 1j * rng.normal(size=OFFSETS.size))
+        ea, eb = (s / math.sqrt(2) * (rng.normal(size=OFFSETS.size)
+                                      + 1j * rng.normal(size=OFFSETS.size)) for s in (0.01, 0.02))
+        a, b = 0.9 * np.exp(0.3j) * (1 + 0.7 * OFFSETS) * truth + ea, truth + eb
+        if magnitudes:
+            truth = np.abs(truth) + 0.1
+            a, b = 0.9 * (1 + 0.7 * OFFSETS) * truth + ea.real, truth + eb.real
+        fit = fit_common_gain(a, b, OFFSETS, 0.01, 0.02)
+        p.append(best_top_sum(exp_equivalent(fit.z, not magnitudes), (2, 4, 8)).p_noise)
+    assert 0.0035 <= np.mean(np.array(p) <= 0.01) <= 0.012
+
+
+def test_magnitudes_map_to_the_exponential_tail() -> None:
+    """On magnitudes P(z_k > z) = erfc(z): its Exp(1) equivalent is -ln erfc(z), finite far out
+    (z = 30: erfc underflows nowhere near, 900 + ln(30 sqrt(pi)))."""
+    z = np.array([0.0, 1.0, 3.0, 30.0])
+    y = exp_equivalent(z, complex_gain=False)
+    np.testing.assert_allclose(y[:3], -np.log([math.erfc(v) for v in z[:3]]), rtol=1e-12)
+    assert y[3] == pytest.approx(900 + math.log(30 * math.sqrt(math.pi)), rel=1e-6)
+    np.testing.assert_allclose(exp_equivalent(z, complex_gain=True), z ** 2)
+
+
+def test_without_phases_an_unchanged_held_member_is_unjudged() -> None:
+    """Magnitudes only (no carrier tachometer on both records) and nothing changed: the held
+    member is not called healthy, it is listed as unjudged with the reason; a change the
+    magnitudes do show (a 2 % AM) is still attributed."""
+    quiet = judge_held_members(analysis(0.0, 1), analysis(0.0, 2), use_phase=False)
+    assert quiet.attributions == () and quiet.unjudged == (("ring", MAGNITUDES_ONLY),)
+    assert quiet.comparison is not None and not quiet.comparison.phase_compared
+    loud = judge_held_members(analysis(0.02, 1), analysis(0.0, 2), use_phase=False)
+    assert [a.source for a in loud.attributions] == ["ring"] and loud.unjudged == ()
+    assert judge_held_members(analysis(0.0, 1), analysis(0.0, 2)).unjudged == ()
 
 
 def test_without_a_baseline_the_held_member_cannot_be_judged() -> None:
