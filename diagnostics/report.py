@@ -87,9 +87,9 @@ class Attribution(BaseModel):
     #: None when it could not be (the attribution is then a split, one entry per member).
     coincides_with: tuple[Source, ...] = ()
     decided_by: str | None = None
-    #: ``log10`` of the chance that noise explains the family's evidence, unsaturated (the raw
-    #: statistic behind ``confidence``, for a calibration; null for a noise-free record or a
-    #: baseline change).
+    #: ``log10`` of the chance that noise explains the family's evidence (or a baseline change's
+    #: detecting statistics), unsaturated (the raw statistic behind ``confidence``, for a
+    #: calibration; null for a noise-free record).
     score_log10_p_noise: float | None = None
     #: The detecting lines' power over what stronger lines (other families, the grid) explain of
     #: them, dB; null when nothing explains any of it.

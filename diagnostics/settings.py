@@ -153,7 +153,8 @@ class DiagnosisSettings(BaseModel):
     faint_detection_db: Decibels = 8.0
     min_faint_lines: Annotated[int, Field(ge=2)] = 4
     #: ...or the summed power of its K strongest first-order lines, K in this tuple, has a noise
-    #: probability of at most energy_false_alarm (an energy detector, Bonferroni over the K).
+    #: probability of at most energy_false_alarm (an energy detector, Bonferroni over the K); the
+    #: held member's summed change against a baseline is judged the same way.
     energy_top_k: tuple[PositiveInt, ...] = (2, 4, 8)
     #: Per family, so about 3e-4 per record for three members: 60 times under the 2 % false-alarm
     #: target, the rest left as margin for the non-Rayleigh phase-noise skirts.
@@ -207,7 +208,9 @@ class DiagnosisSettings(BaseModel):
     #: gain and slope absorbed): the studentised residual of a noise-only line has
     #: z^2 ~ Exp(1), so it passes 4.5 with exp(-20) = 2e-9.
     baseline_min_z: PositiveFloat = 4.5
-    #: Changed lines needed to report a held member's run-out: one line can move with the load.
+    #: Changed lines needed to report a held member's run-out: one line can move with the load
+    #: (or the summed change of the lines over the floor, an energy detector at
+    #: energy_false_alarm over energy_top_k).
     baseline_min_lines: PositiveInt = 2
     #: The SNR of a change is reported at most this high (a noise-free record's is infinite).
     baseline_snr_cap_db: PositiveFloat = 300.0

@@ -5,7 +5,8 @@ Four simulator records of the paper's 80/30/140 set (ring held, 4 planets) at 10
 20 kHz, 54 revolutions (so that each half holds the 24 revolutions separating the sun and planet
 families, 1/12 order apart) and white noise at 30 dB SNR added here, so that a record can be made
 again with another noise seed: healthy; planet 2 with a 20 um run-out; the sun with 25 um; the
-held ring with 20 um, judged against a healthy baseline of the same gearbox (its own noise).
+held ring with 20 um, judged against a healthy baseline of the same gearbox (its own noise; both
+at 50 dB SNR, :data:`QUIET_SNR`).
 Each record is written as a case (record.csv, gearset.toml, truth.json, baseline.csv) and
 diagnosed through ``service.usecases.diagnose_source``, as the population benches do.
 """
@@ -38,6 +39,11 @@ MESH_HZ = 1400.0                          # 10 carrier rev/s: H_m = Z_r = 140
 SAMPLE_RATE_HZ = 20_000.0
 DURATION_S = 5.4                          # 54 carrier revolutions; a half holds 27 >= 24
 SNR = 10 ** (-30 / 20)                    # noise RMS over the clean signal's RMS
+#: The held-ring record and its baseline are quieter, 50 dB: a held ring's 20 um run-out
+#: changes the grid lines' shape by about 10 dB over their noise at 30 dB (54 revolutions),
+#: too little for any shape comparison to tell from noise, by 30 dB at 50 dB
+#: (docs/diagnostics.md, "6. The held member").
+QUIET_SNR = {"ring-held-20um": 10 ** (-50 / 20)}
 RECORDS: dict[str, list[dict[str, Any]]] = {
     "healthy": [],
     "planet2-20um": [{"member": "planet", "planet": 2, "runout_um": 20.0}],
@@ -72,18 +78,20 @@ def _clean(faults: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.nda
     return t, rec.acceleration_m_s2, rec.tachometer_v
 
 
-def _write_record(path: Path, clean: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int) -> None:
+def _write_record(path: Path, clean: tuple[np.ndarray, np.ndarray, np.ndarray], seed: int,
+                  snr: float = SNR) -> None:
     t, acc, tach = clean
-    noise = np.random.default_rng(seed).normal(0.0, SNR * float(np.std(acc)), acc.size)
+    noise = np.random.default_rng(seed).normal(0.0, snr * float(np.std(acc)), acc.size)
     CsvRecord(["time_s", "acceleration_m_s2", "tachometer_v"],
               {"time_s": t, "acceleration_m_s2": acc + noise, "tachometer_v": tach}).write(path)
 
 
 def _write_case(directory: Path, name: str, clean: dict[str, tuple], seed: int) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
-    _write_record(directory / "record.csv", clean[name], seed)
+    snr = QUIET_SNR.get(name, SNR)
+    _write_record(directory / "record.csv", clean[name], seed, snr)
     if name in WITH_BASELINE:
-        _write_record(directory / "baseline.csv", clean["healthy"], BASELINE_NOISE_SEED)
+        _write_record(directory / "baseline.csv", clean["healthy"], BASELINE_NOISE_SEED, snr)
     tables = {"gearset": GEARSET, "operating": {"mesh_frequency_hz": MESH_HZ},
               "sensor": {"sample_rate_hz": SAMPLE_RATE_HZ, "planet1_offset_deg": 0.0,
                          "tachometer_shaft": "carrier", "tachometer_pulses_per_revolution": 1}}
