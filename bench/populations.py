@@ -379,7 +379,6 @@ def write_own_case(draw: dict[str, Any], directory: Path, population: str) -> di
     _write_record_csv(_noisy(clean, noise_rms, draw["noise_seed"]), directory / "record.csv")
     write_toml(directory / "gearset.toml", _gear_tables(scenario, clean))
     fault = scenario["faults"][0] if scenario["faults"] else None
-    carrier_hz = scenario["operating"]["mesh_frequency_hz"] / _mesh_order(draw)
     truth = {
         "generator": "own", "population": population,
         "members": [] if fault is None else [{"member": fault["member"],
