@@ -100,7 +100,8 @@ def table_rows(name: str, ex: list[dict[str, Any]], table: dict[str, Any] | None
 
 
 HEADER = ["population", "confidence", "attributions", "all", "ECE (10 bins)",
-          *(f"conf {label}" for label, _, _ in ISSUE_BINS), "wrong member at >= 0.9"]
+          *(f"conf {label}" for label, _, _ in ISSUE_BINS),
+          "wrong at >= 0.9 (wrong member or false alarm)"]
 
 
 def by_generator(ex: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:

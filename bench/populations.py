@@ -538,15 +538,18 @@ def attribution_row(a: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-def diagnose_case(case: str, variant: str = "original") -> dict[str, Any]:
-    """Diagnose one case directory in this process; never raises."""
+def diagnose_case(case: str, variant: str = "original", generator: str | None = None,
+                  population: str | None = None) -> dict[str, Any]:
+    """Diagnose one case directory in this process; never raises. ``generator`` and
+    ``population`` default to the case's truth (a variant's are its original's)."""
     from diagnostics.errors import InputError
     from service.usecases import diagnose_source
 
     path = Path(case)
     truth = json.loads((path / "truth.json").read_text())
-    out: dict[str, Any] = {"case": str(path), "generator": truth.get("generator"),
-                           "population": truth.get("population"), "variant": variant,
+    out: dict[str, Any] = {"case": str(path), "generator": generator or truth.get("generator"),
+                           "population": population or truth.get("population"),
+                           "variant": variant,
                            "truth": truth}
     t0 = time.perf_counter()
     try:
@@ -593,15 +596,33 @@ def _relations(names: str) -> dict[str, Any]:
 
 
 def _variants(case: Path, name: str, relation: Any) -> list[Path]:
-    """The case directories one relation makes of a case (in ``case/variants/NAME``)."""
+    """The case directories one relation makes of a case (in ``case/variants/NAME``), made once.
+
+    ``bench/metamorphic.py``'s :class:`Relation` is called as ``relation.apply(case, out, rng)``
+    (``rng`` seeded by the case and the relation, so a rerun makes the same variants); a
+    relation that does not apply to the case (its ``NotApplicableError``) makes none.
+    """
+    import zlib
+
     out = case / "variants" / name
-    if out.exists() and any(p.is_dir() and (p / "truth.json").exists() for p in out.iterdir()):
-        return sorted(p for p in out.iterdir() if (p / "truth.json").exists())
+    made = sorted(p for p in out.rglob("truth.json")) if out.exists() else []
+    if made or (out / ".none").exists():
+        return [p.parent for p in made]
     out.mkdir(parents=True, exist_ok=True)
-    apply = relation if callable(relation) else getattr(relation, "make", None) or relation.apply
-    made = apply(case, out)
-    made = [made] if isinstance(made, str | Path) else list(made or [])
-    return [Path(p) for p in made] or sorted(p for p in out.iterdir() if (p / "truth.json").exists())
+    rng = np.random.default_rng([zlib.crc32(f"{case.name}/{name}".encode()), 1])
+    try:
+        if hasattr(relation, "apply"):
+            paths = relation.apply(case, out, rng)
+        else:
+            paths = relation(case, out, rng)
+    except Exception as exc:
+        if type(exc).__name__ != "NotApplicableError":
+            raise
+        paths = []
+    paths = [Path(p) for p in ([paths] if isinstance(paths, str | Path) else list(paths or []))]
+    if not paths:
+        (out / ".none").touch()
+    return paths
 
 
 def _worker_init() -> None:
@@ -610,8 +631,9 @@ def _worker_init() -> None:
     import service.usecases  # noqa: F401
 
 
-def _job(case: str, variant: str) -> dict[str, Any]:
-    return diagnose_case(case, variant)
+def _job(case: str, variant: str, generator: str | None, population: str | None
+         ) -> dict[str, Any]:
+    return diagnose_case(case, variant, generator, population)
 
 
 def cases_of(directory: Path) -> list[Path]:
@@ -631,13 +653,15 @@ def run(directory: Path, workers: int = 2, relations: str = "none") -> int:
     jobs = []
     rels = _relations(relations)
     for case in cases_of(directory):
-        jobs.append((str(case), "original"))
+        truth = json.loads((case / "truth.json").read_text())
+        origin = (truth.get("generator"), truth.get("population"))
+        jobs.append((str(case), "original", *origin))
         for name, relation in rels.items():
             try:
-                jobs.extend((str(v), name) for v in _variants(case, name, relation))
+                jobs.extend((str(v), name, *origin) for v in _variants(case, name, relation))
             except Exception as exc:  # noqa: BLE001 - a relation that fails skips its variant
                 print(f"{case}: relation {name}: {type(exc).__name__}: {exc}", file=sys.stderr)
-    todo = [j for j in jobs if j not in done]
+    todo = [j for j in jobs if j[:2] not in done]
     t0 = time.perf_counter()
     with results.open("a", encoding="utf-8") as fh, ProcessPoolExecutor(
             max_workers=workers, initializer=_worker_init) as pool:
@@ -704,7 +728,7 @@ def score(results: list[dict[str, Any]]) -> dict[str, Any]:
     visible = [r for r in faulty if r["truth"].get("visible")]
     unseen = [r for r in faulty if r["truth"].get("visible") is False]
     named = Counter(p for p in map(planet_named, results) if p is not None)
-    right_conf = [a["confidence"] for r in results if outcome(r) == "wrong member"
+    wrong_conf = [a["confidence"] for r in results if outcome(r) == "wrong member"
                   for a in r["attributions"] if a["source"] not in true_members(r)]
     return {
         "cases": len(results), "faulty": len(faulty), "healthy": len(healthy),
@@ -717,8 +741,8 @@ def score(results: list[dict[str, Any]]) -> dict[str, Any]:
                                                         for r in unseen),
         "planet_right": named["right"], "planet_wrong": named["wrong"],
         "planet_not_named": named["not named"],
-        "wrong_member_max_confidence": max(right_conf, default=None),
-        "wrong_member_at_0_9": sum(c >= 0.9 for c in right_conf),
+        "wrong_member_max_confidence": max(wrong_conf, default=None),
+        "wrong_member_at_0_9": sum(c >= 0.9 for c in wrong_conf),
         "median_elapsed_s": float(np.median([r["elapsed_s"] for r in results])) if results else None,
     }
 
@@ -738,7 +762,7 @@ def markdown(results: list[dict[str, Any]]) -> str:
     """The per-generator table and the issue's targets per generator (original cases)."""
     head = ["generator", "population", "variant", "cases", "correct", "correct where visible",
             "missed", "wrong member", "false alarm", "refused", "planet named right",
-            "wrong member at conf >= 0.9", "s per record"]
+            "wrong attributions at conf >= 0.9", "s per record"]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for (gen, pop, variant), rs in groups(results).items():
         s = score(rs)
@@ -778,6 +802,10 @@ def machine_line() -> str:
     try:
         commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                                 capture_output=True, text=True, check=False).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               check=False).stdout.strip()
+        commit += " with uncommitted changes" if dirty else ""
     except OSError:
         commit = "?"
     cpu = platform.processor() or "?"
