@@ -15,7 +15,7 @@ fit_table`: a shrunk isotonic map per stratum), written as the Python literal
 ``diagnostics/attribution/calibration_table.py``. The CHECK population (the blind generator, not
 used for the fit) measures it.
 
-Printed, for the confidence the diagnosis reports today (``raw``) and the calibrated one, per
+Printed, for the confidence in the reports (``reported``) and this fit's (``calibrated``), per
 population: the expected calibration error (10 equal-width bins, weighted by count), the issue's
 bins (< 0.7, 0.7-0.9, 0.9-0.99, >= 0.99) with count and share right, and the wrong members at a
 confidence of 0.9 or more. Without ``--check`` each fitting generator is also checked against a
@@ -87,7 +87,9 @@ def _cell(n: int, k: int) -> str:
 def table_rows(name: str, ex: list[dict[str, Any]], table: dict[str, Any] | None) -> list[str]:
     rows = []
     right = [e["right"] for e in ex]
-    kinds = [("raw", [e["raw"] for e in ex])]
+    # "reported": the confidence in the report (today 1 - p_noise; once the pipeline calibrates,
+    # the table in effect when the cases were diagnosed); "calibrated": this fit's map.
+    kinds = [("reported", [e["raw"] for e in ex])]
     if table is not None:
         kinds.append(("calibrated", [calibrated_input(e["input"], table) for e in ex]))
     for kind, conf in kinds:
