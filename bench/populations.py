@@ -20,7 +20,8 @@ Generators
     ``mixed``: 25 % healthy (a third of them with a healthy baseline), 30 % a planet run-out,
     25 % a run-out of the turning central member, 20 % a run-out of the held member with a
     baseline; run-out 5-40 um, ``am+fm``; 20-40 carrier revolutions at 20 kHz; speed drift
-    within +/-2 %; broadband SNR 0-30 dB; tachometer on the carrier in 80 %. ``held``: held-member
+    within +/-2 %; broadband SNR 0-30 dB; tachometer on the carrier in 80 %; a baseline is another
+    acquisition, its gain 0.9-1.1 and its speed 0.99-1.01 times the record's. ``held``: held-member
     faults and healthy records, all with a baseline. ``tach-off``: ``mixed`` without tachometer.
     What an ideal detector sees (``visible``) is computed from the noise-free records: the
     faulty record minus a noise-free healthy one of the same machine, both order tracked with the
@@ -62,6 +63,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import dataclasses  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
@@ -101,6 +103,10 @@ OWN_TACH_SHARE = 0.8
 #: Kinds of fault of the own ``mixed`` population and their shares.
 OWN_KINDS = {"healthy": 0.25, "planet": 0.30, "rotating-gear": 0.25, "held-gear": 0.20}
 OWN_HEALTHY_BASELINE_SHARE = 1.0 / 3.0
+#: A baseline is another acquisition: the sensor's gain (a re-mounted accelerometer) and the
+#: machine's speed differ a little from the record's (ratios baseline / record).
+OWN_BASELINE_GAIN = (0.9, 1.1)
+OWN_BASELINE_SPEED = (0.99, 1.01)
 #: The ideal detector's thresholds (case format, ``visible``): dB over the per-bin noise.
 VISIBLE_LINE_DB = 12.0
 VISIBLE_FAMILY_DB = 20.0
@@ -179,6 +185,8 @@ def own_draws(population: str, seed: int, count: int) -> list[dict[str, Any]]:
             "noise_seed": int(rng.integers(1, 2**31 - 1)),
             "baseline_noise_seed": int(rng.integers(1, 2**31 - 1)),
             "baseline_drift": float(rng.uniform(-OWN_DRIFT_MAX, OWN_DRIFT_MAX)),
+            "baseline_gain": float(rng.uniform(*OWN_BASELINE_GAIN)),
+            "baseline_speed_ratio": float(rng.uniform(*OWN_BASELINE_SPEED)),
         })
     return out
 
@@ -307,7 +315,7 @@ def own_visibility(faulty, healthy, noise_rms: float, held: bool, draw: dict[str
     family = 10.0 * math.log10(float(np.sum(10.0 ** (kept / 10.0)))) if kept.size else -math.inf
     return {"visible": bool(strongest >= VISIBLE_LINE_DB or family >= VISIBLE_FAMILY_DB),
             "ideal_line_db": _finite(strongest), "ideal_family_db": _finite(family),
-            "baseline_gain_ratio": gain if held else None}
+            "ideal_gain_ratio": gain if held else None}
 
 
 def _mesh_order(draw: dict[str, Any]) -> int:
@@ -319,8 +327,6 @@ def _mesh_order(draw: dict[str, Any]) -> int:
 
 
 def _noisy(recording, noise_rms: float, seed: int):
-    import dataclasses
-
     from simulator.sensor import add_noise
 
     return dataclasses.replace(recording, acceleration_m_s2=add_noise(
@@ -368,14 +374,21 @@ def write_own_case(draw: dict[str, Any], directory: Path, population: str) -> di
     healthy_tables = json.loads(json.dumps(scenario))
     healthy_tables["faults"] = []
     healthy_tables["sensor"]["speed_drift"] = draw["baseline_drift"]
-    healthy_clean = _simulate(healthy_tables) if (member is not None or draw["baseline"]) else None
+    # The ideal detector compares with the same machine healthy at the record's speed; the
+    # baseline is another acquisition, at its own speed and sensor gain.
+    healthy_clean = _simulate(healthy_tables) if member is not None else None
     truth: dict[str, Any] = {}
     if member is not None:
         truth.update(own_visibility(clean, healthy_clean, noise_rms, held, draw,
                                     noise_rms if draw["baseline"] else None))
     if draw["baseline"]:
-        _write_record_csv(_noisy(healthy_clean, noise_rms, draw["baseline_noise_seed"]),
-                          directory / "baseline.csv")
+        base_tables = json.loads(json.dumps(healthy_tables))
+        base_tables["operating"]["mesh_frequency_hz"] *= draw["baseline_speed_ratio"]
+        base_clean = _simulate(base_tables)
+        base = _noisy(base_clean, noise_rms, draw["baseline_noise_seed"])
+        base = dataclasses.replace(base, acceleration_m_s2=draw["baseline_gain"]
+                                   * np.asarray(base.acceleration_m_s2))
+        _write_record_csv(base, directory / "baseline.csv")
     _write_record_csv(_noisy(clean, noise_rms, draw["noise_seed"]), directory / "record.csv")
     write_toml(directory / "gearset.toml", _gear_tables(scenario, clean))
     fault = scenario["faults"][0] if scenario["faults"] else None
@@ -387,7 +400,8 @@ def write_own_case(draw: dict[str, Any], directory: Path, population: str) -> di
         "visible": truth.pop("visible", None) if member is not None else None,
         **truth,
         "family_db": truth.get("ideal_family_db"),
-        "baseline_speed_ratio": 1.0 if draw["baseline"] else None,
+        "baseline_gain_ratio": draw["baseline_gain"] if draw["baseline"] else None,
+        "baseline_speed_ratio": draw["baseline_speed_ratio"] if draw["baseline"] else None,
         "sample_rate_hz": OWN_SAMPLE_RATE_HZ, "duration_s": scenario["sensor"]["duration_s"],
         "carrier_revolutions": draw["revolutions"], "snr_db": draw["snr_db"],
         "runout_um": None if fault is None else fault.get("runout_um"),
