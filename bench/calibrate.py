@@ -175,9 +175,9 @@ def main(argv: list[str] | None = None) -> int:
         write_table(table, args.table)
         print(f"wrote {args.table}")
     text = report(fit_ex, check_ex, table, args.min_count)
-    print(text)
     if args.write_docs:
         write_docs_block("calibration", f"{machine_line()}\n\n{text}")
+    print(text)
     return 0
 
 

@@ -875,9 +875,9 @@ def main(argv: list[str] | None = None) -> int:
     results = read_results(args.directories)
     if args.markdown or args.write_docs:
         text = markdown(results)
-        print(text)
         if args.write_docs:
             write_docs_block("populations", f"{machine_line()}\n\n{text}")
+        print(text)
     else:
         for key, rs in groups(results).items():
             print("/".join(key), json.dumps(score(rs)))
