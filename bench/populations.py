@@ -776,7 +776,7 @@ def markdown(results: list[dict[str, Any]]) -> str:
     """The per-generator table and the issue's targets per generator (original cases)."""
     head = ["generator", "population", "variant", "cases", "correct", "correct where visible",
             "missed", "wrong member", "false alarm", "refused", "planet named right",
-            "wrong attributions at conf >= 0.9", "s per record"]
+            "wrong members at conf >= 0.9", "s per record"]
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for (gen, pop, variant), rs in groups(results).items():
         s = score(rs)
@@ -816,9 +816,11 @@ def machine_line() -> str:
     try:
         commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                                 capture_output=True, text=True, check=False).stdout.strip()
+        # The files the benches write themselves do not make the code a different one.
         dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain",
-                                "--untracked-files=no"], capture_output=True, text=True,
-                               check=False).stdout.strip()
+                                "--untracked-files=no", "--", ".", ":!docs/benchmarks.md",
+                                ":!diagnostics/attribution/calibration_table.py"],
+                               capture_output=True, text=True, check=False).stdout.strip()
         commit += " with uncommitted changes" if dirty else ""
     except OSError:
         commit = "?"
