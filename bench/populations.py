@@ -415,6 +415,34 @@ def write_own_case(draw: dict[str, Any], directory: Path, population: str) -> di
 # ------------------------------------------------------------------------------------------------
 # generator "independent": bench/independent_generator.py through bench/independent.py
 # ------------------------------------------------------------------------------------------------
+def _independent_shape_change(machine: Any, fault: Any, line_db: float) -> tuple[float, float]:
+    """A held member's fault lines after the best common gain is taken out, in dB over the same
+    per-bin noise as the generator's ideal detector (strongest line, summed power).
+
+    The generator's ideal detector of a held member counts every changed grid line, a common
+    gain included; a detector against a baseline must take that gain out (another load or a
+    remounted sensor changes every line alike), so the target region is measured after it: the
+    least-squares complex gain of the healthy grid lines on the faulty ones.
+    """
+    from independent_generator import fault_lines, line_spectrum
+
+    lines = fault_lines(machine, fault)
+    top = float(np.max(np.abs(lines.coefficients) ** 2))
+    bin_noise = top / 10.0 ** (line_db / 10.0)
+    faulty = line_spectrum(machine, fault)
+    healthy = line_spectrum(machine, None, denominator=faulty.denominator)
+    keys = np.union1d(faulty.keys[faulty.on_grid()], healthy.keys[healthy.on_grid()])
+    f = np.zeros(keys.size, dtype=complex)
+    h = np.zeros(keys.size, dtype=complex)
+    f[np.searchsorted(keys, faulty.keys[faulty.on_grid()])] = faulty.coefficients[faulty.on_grid()]
+    h[np.searchsorted(keys, healthy.keys[healthy.on_grid()])] = healthy.coefficients[
+        healthy.on_grid()]
+    gain = np.vdot(h, f) / max(np.vdot(h, h).real, 1e-300)
+    power = np.abs(f - gain * h) ** 2
+    return (10.0 * math.log10(max(float(power.max()), 1e-300) / bin_noise),
+            10.0 * math.log10(max(float(power.sum()), 1e-300) / bin_noise))
+
+
 def write_independent_case(spec: dict[str, Any], directory: Path, population: str
                            ) -> dict[str, Any]:
     """One case of ``bench/independent.py``'s population, as ``independent.run_one`` writes it."""
@@ -434,6 +462,8 @@ def write_independent_case(spec: dict[str, Any], directory: Path, population: st
     write_toml(directory / "gearset.toml", gearset_tables(machine, acq))
     ideal = rec.truth["ideal"] or {}
     line, fam = ideal.get("strongest_line_db"), ideal.get("family_power_db")
+    if fault is not None and rec.truth["held_fault"] and line is not None and math.isfinite(line):
+        line, fam = _independent_shape_change(machine, fault, line)
     visible = None
     if spec["member"] is not None:
         visible = bool(line is not None and (line >= ind.TARGET_LINE_DB

@@ -47,6 +47,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from diagnostics.attribution.baseline import judge_held_members
+from diagnostics.attribution.calibration import calibrated
 from diagnostics.attribution.families import (
     FamilyAnalysis,
     FamilyEvidence,
@@ -825,7 +826,9 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
     them (:func:`verdict`, shared with the combination of a long record's segments);
     ``baseline`` is the held member's comparison with the baseline record.
     """
-    ranked = rank_attributions(attributions)
+    tachometer = tracked.speed_source == "tachometer"
+    ranked = rank_attributions([a.model_copy(update={"confidence": round(
+        calibrated(a, tachometer=tachometer), 4)}) for a in attributions])
     judged = verdict(ranked, (UnjudgedMember(member=m, reason=why) for m, why in unjudged or []))
     revs = round(tracked.signal.revolutions, 3)
     rotating, o = analysis.orders.rotating_carrier, gearset.reference_orders()
