@@ -88,7 +88,8 @@ sys.path[:] = [str(ROOT)] + [p for p in sys.path if Path(p or ".").resolve() not
 sys.path.append(str(BENCH))
 
 GENERATORS = ("own", "independent", "blind")
-OWN_POPULATIONS = ("mixed", "held", "tach-off")
+OWN_POPULATIONS = ("mixed", "held", "tach-off", "strong")
+INDEPENDENT_POPULATIONS = ("mixed", "strong")
 RESULTS = "results.jsonl"
 DOCS = ROOT / "docs" / "benchmarks.md"
 
@@ -100,6 +101,15 @@ OWN_SNR_DB = (0.0, 30.0)
 OWN_RUNOUT_UM = (5.0, 40.0)
 OWN_DRIFT_MAX = 0.02
 OWN_TACH_SHARE = 0.8
+#: The ``strong`` populations: single faults whose family should stand 40 dB or more over the
+#: noise (scored on the truth's ``family_db`` >= STRONG_FAMILY_DB): a clean record and a large
+#: run-out (own) or modulation depth (independent).
+OWN_STRONG_SNR_DB = (25.0, 40.0)
+OWN_STRONG_RUNOUT_UM = (20.0, 40.0)
+OWN_STRONG_KINDS = {"planet": 0.4, "rotating-gear": 0.35, "held-gear": 0.25}
+INDEPENDENT_STRONG_SNR_DB = (25.0, 35.0)
+INDEPENDENT_STRONG_AM = (0.04, 0.08)
+STRONG_FAMILY_DB = 40.0
 #: Kinds of fault of the own ``mixed`` population and their shares.
 OWN_KINDS = {"healthy": 0.25, "planet": 0.30, "rotating-gear": 0.25, "held-gear": 0.20}
 OWN_HEALTHY_BASELINE_SHARE = 1.0 / 3.0
@@ -116,7 +126,7 @@ FAMILY_LINE_FLOOR_DB = -10.0
 
 #: The issue's targets.
 TARGET_CORRECT_VISIBLE = 0.97
-TARGET_FALSE_ALARM = 0.02
+TARGET_FALSE_ALARM = 0.0
 TARGET_PLANET = 0.90
 
 
@@ -172,6 +182,8 @@ def own_draws(population: str, seed: int, count: int) -> list[dict[str, Any]]:
         name = names[int(rng.integers(len(names)))]
         if population == "held":
             kind = "held-gear" if rng.random() < 0.6 else "healthy"
+        elif population == "strong":
+            kind = _pick(rng, OWN_STRONG_KINDS)
         else:
             kind = _pick(rng, OWN_KINDS)
         baseline = kind == "held-gear" or (kind == "healthy" and (
@@ -180,7 +192,9 @@ def own_draws(population: str, seed: int, count: int) -> list[dict[str, Any]]:
         out.append({
             "index": index, "gearset": name, "kind": kind, "baseline": baseline,
             "tachometer": tach, "revolutions": float(rng.uniform(*OWN_REVS)),
-            "snr_db": float(rng.uniform(*OWN_SNR_DB)),
+            "snr_db": float(rng.uniform(*(OWN_STRONG_SNR_DB if population == "strong"
+                                          else OWN_SNR_DB))),
+            "runout_um": list(OWN_STRONG_RUNOUT_UM if population == "strong" else OWN_RUNOUT_UM),
             "group_seed": _seed_of(seed, index),
             "noise_seed": int(rng.integers(1, 2**31 - 1)),
             "baseline_noise_seed": int(rng.integers(1, 2**31 - 1)),
@@ -213,7 +227,8 @@ def own_scenario(draw: dict[str, Any]) -> dict[str, Any]:
     member = _own_member(draw)
     faults = []
     if member is not None:
-        fault = {"member": member, "runout_um": {"range": list(OWN_RUNOUT_UM)},
+        fault = {"member": member, "runout_um": {"range": list(draw.get("runout_um",
+                                                                       OWN_RUNOUT_UM))},
                  "phase_deg": {"range": [0.0, 360.0]}, "modulation": "am+fm"}
         if member == "planet":
             fault["planet"] = "any"
@@ -415,6 +430,24 @@ def write_own_case(draw: dict[str, Any], directory: Path, population: str) -> di
 # ------------------------------------------------------------------------------------------------
 # generator "independent": bench/independent_generator.py through bench/independent.py
 # ------------------------------------------------------------------------------------------------
+def independent_strong(specs: list[dict[str, Any]], seed: int) -> list[dict[str, Any]]:
+    """The independent population's records as strong single faults: every healthy record
+    given a fault kind (planet run-outs on their own meshes, the rotating and the held central
+    gear), a clean record and a deep modulation, the rest of each draw as it was."""
+    import independent as ind
+
+    rng = np.random.default_rng(_seed_of(seed, 40))
+    kinds = ("planet-own", "rotating-gear", "held-gear")
+    out = []
+    for spec in specs:
+        kind = spec["kind"] if spec["kind"] != "healthy" else kinds[int(rng.integers(3))]
+        strong = ind.with_kind(spec, kind)
+        strong.update(snr_db=float(rng.uniform(*INDEPENDENT_STRONG_SNR_DB)),
+                      am_depth=float(rng.uniform(*INDEPENDENT_STRONG_AM)))
+        out.append(strong)
+    return out
+
+
 def _independent_shape_change(machine: Any, fault: Any, line_db: float) -> tuple[float, float]:
     """A held member's fault lines after the best common gain is taken out, in dB over the same
     per-bin noise as the generator's ideal detector (strongest line, summed power).
@@ -529,9 +562,12 @@ def make(generator: str, population: str, seed: int, count: int, out: Path,
     elif generator == "independent":
         import independent as ind
 
-        if population != "mixed":
-            raise SystemExit("independent population: only 'mixed' (bench/independent.py)")
+        if population not in INDEPENDENT_POPULATIONS:
+            raise SystemExit(f"independent population {population!r}: use one of "
+                             f"{', '.join(INDEPENDENT_POPULATIONS)}")
         items = ind.draw_specs(seed, count)
+        if population == "strong":
+            items = independent_strong(items, seed)
     else:
         items = _blind_module().draw_cases(population, seed, count)
     out.mkdir(parents=True, exist_ok=True)
@@ -791,6 +827,102 @@ def score(results: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def as_report(result: dict[str, Any]) -> dict[str, Any]:
+    """A result line as the report-like dict the metamorphic relations judge."""
+    if result["status"] != "ok":
+        return {"refused": result.get("refusal") or result["status"]}
+    return {"attributions": result["attributions"],
+            "unjudged": [{"member": u, "reason": "unjudged"} if isinstance(u, str) else u
+                         for u in result.get("unjudged") or []]}
+
+
+def relation_verdicts(results: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Every relation's verdict on every case that has variants of it: the variants' results
+    judged against their original's by the relation's ``expect`` (``bench/metamorphic.py``)."""
+    import metamorphic
+
+    originals = {r["case"]: r for r in results if r["variant"] == "original"}
+    variants: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in results:
+        if r["variant"] != "original":
+            origin = str(Path(r["case"]).parents[2]) if "/variants/" in r["case"] else None
+            if origin in originals:
+                variants[(origin, r["variant"])].append(r)
+    out = []
+    for (case, name), rs in sorted(variants.items()):
+        original = originals[case]
+        verdict = metamorphic.RELATIONS[name].expect(
+            as_report(original), [as_report(v) for v in sorted(rs, key=lambda v: v["case"])],
+            original["truth"])
+        out.append({"case": case, "relation": name, "status": verdict.status,
+                    "reason": verdict.reason, "generator": original["generator"],
+                    "population": original["population"],
+                    "faulty": bool(true_members(original))})
+    return out
+
+
+def must_show(results: list[dict[str, Any]]) -> str:
+    """The figures the diagnosis must show, each from the populations that test it."""
+    originals = [r for r in results if r["variant"] == "original"]
+    rows = []
+
+    def of(gen: str | None, pop: str | None) -> list[dict[str, Any]]:
+        return [r for r in originals if (gen is None or r["generator"] == gen)
+                and (pop is None or r["population"] == pop)]
+
+    tach = of("blind", "tach-healthy")
+    if tach:
+        attributed = sum(bool(r["attributions"]) for r in tach)
+        refused = sum(r["status"] != "ok" for r in tach)
+        rows.append(("healthy, hard-edged once-per-turn tachometer, 12.8-51.2 kHz, no whole "
+                     "samples per turn (blind tach-healthy)", f"{attributed} attributions in "
+                     f"{len(tach)} records ({refused} refused)", "0 attributions in >= 30"))
+    verdicts = relation_verdicts(results)
+    for name in ("no-tachometer", "gain", "time-shift", "halves", "known-line", "reseed"):
+        vs = [v for v in verdicts if v["relation"] == name and (name != "no-tachometer"
+                                                                or v["faulty"])]
+        if vs:
+            c = Counter(v["status"] for v in vs)
+            what = "every faulty record, with and without its tachometer channel: the same " \
+                "members" if name == "no-tachometer" else f"relation {name}: the same members"
+            rows.append((what, f"{c['holds']} hold, {c['violated']} violated, "
+                               f"{c['not-applicable']} not applicable (of {len(vs)})",
+                         "0 violated"))
+    pairs = of("blind", "baseline-pairs")
+    if pairs:
+        alarms = sum(bool(r["attributions"]) for r in pairs)
+        rows.append(("healthy record and baseline, gain 0.85-1.15, speed within 2 % (blind "
+                     "baseline-pairs)", f"{alarms} alarms in {len(pairs)} pairs "
+                     f"({sum(r['status'] != 'ok' for r in pairs)} refused)", "0 in >= 30"))
+    held = [r for r in of("blind", "held") if (r["truth"].get("shape_change_db") or 0) >= 15]
+    if held:
+        found = sum(outcome(r) == "correct" for r in held)
+        rows.append(("held-member run-outs, shape change >= 15 dB over the noise (blind held)",
+                     _pct(found, len(held)), ">= 95 %"))
+    for gen in GENERATORS:
+        strong = [r for r in originals if r["generator"] == gen and r["population"] == "strong"
+                  and len(r["truth"].get("members") or []) == 1
+                  and (r["truth"].get("family_db") or -math.inf) >= STRONG_FAMILY_DB]
+        if strong:
+            second = sum(bool({a["source"] for a in r["attributions"]} - true_members(r))
+                         for r in strong)
+            rows.append((f"strong single faults, family >= {STRONG_FAMILY_DB:.0f} dB ({gen})",
+                         f"{second} with a second member in {len(strong)} "
+                         f"({sum(outcome(r) == 'correct' for r in strong)} correct)",
+                         "0 in >= 100"))
+    for gen in GENERATORS:
+        rs = [r for r in originals if r["generator"] == gen and r["population"] == "mixed"]
+        if rs:
+            s = score(rs)
+            rows.append((f"{gen} mixed: right where an ideal detector sees the fault; wrong "
+                         "members; false alarms",
+                         f"{_pct(s['correct_visible'], s['visible'])}; {s['wrong_member']}; "
+                         f"{s['false_alarm']} of {s['healthy']}", ">= 97 %; 0; 0"))
+    lines = ["| what | measured | target |", "| --- | --- | --- |"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return "\n".join(lines)
+
+
 def _pct(k: int, n: int) -> str:
     return f"{100.0 * k / n:.1f} % ({k}/{n})" if n else "-"
 
@@ -907,9 +1039,11 @@ def main(argv: list[str] | None = None) -> int:
     results = read_results(args.directories)
     if args.markdown or args.write_docs:
         text = markdown(results)
+        shown = must_show(results)
         if args.write_docs:
             write_docs_block("populations", f"{machine_line()}\n\n{text}")
-        print(text)
+            write_docs_block("must-show", f"{machine_line()}\n\n{shown}")
+        print(text, shown, sep="\n\n")
     else:
         for key, rs in groups(results).items():
             print("/".join(key), json.dumps(score(rs)))
