@@ -923,6 +923,33 @@ def must_show(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def readme_rows(results: list[dict[str, Any]], commit: str) -> str:
+    """The README's Key-figure rows of the verdicts, from the same results as the docs' tables."""
+    originals = [r for r in results if r["variant"] == "original"]
+    parts, strong = [], []
+    for gen in GENERATORS:
+        rs = [r for r in originals if r["generator"] == gen and r["population"] == "mixed"]
+        if rs:
+            s = score(rs)
+            parts.append(f"{gen} {_pct(s['correct_visible'], s['visible'])}, "
+                         f"{s['wrong_member']} wrong, {s['false_alarm']}/{s['healthy']} false "
+                         "alarms")
+        st = [r for r in originals if r["generator"] == gen and r["population"] == "strong"
+              and (r["truth"].get("family_db") or -math.inf) >= STRONG_FAMILY_DB]
+        if st:
+            second = sum(bool({a["source"] for a in r["attributions"]} - true_members(r))
+                         for r in st)
+            strong.append(f"{gen} {second}/{len(st)}")
+    rows = []
+    if parts:
+        rows.append("| [verdicts](docs/benchmarks.md#populations-of-three-generators) | right where an "
+                    "ideal detector sees the fault, per generator (mixed populations): "
+                    + "; ".join(parts) + (f"; second members beside a strong fault: "
+                                          f"{', '.join(strong)}" if strong else "")
+                    + f" (`make bench-populations` at {commit}) | >= 97 %, 0, 0; 0 |")
+    return "\n".join(rows)
+
+
 def _pct(k: int, n: int) -> str:
     return f"{100.0 * k / n:.1f} % ({k}/{n})" if n else "-"
 
@@ -975,17 +1002,7 @@ def markdown(results: list[dict[str, Any]]) -> str:
 
 def machine_line() -> str:
     """The commit and the machine the figures were measured on."""
-    try:
-        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-                                capture_output=True, text=True, check=False).stdout.strip()
-        # The files the benches write themselves do not make the code a different one.
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain",
-                                "--untracked-files=no", "--", ".", ":!docs/benchmarks.md",
-                                ":!diagnostics/attribution/calibration_table.py"],
-                               capture_output=True, text=True, check=False).stdout.strip()
-        commit += " with uncommitted changes" if dirty else ""
-    except OSError:
-        commit = "?"
+    commit = _commit()
     cpu = platform.processor() or "?"
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -995,6 +1012,22 @@ def machine_line() -> str:
     except OSError:
         pass
     return f"Commit `{commit}`, {os.cpu_count()} CPUs ({cpu})."
+
+
+def _commit() -> str:
+    """The short commit of the tree the figures were measured on (and whether it is dirty)."""
+    try:
+        commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                                capture_output=True, text=True, check=False).stdout.strip()
+        # The files the benches write themselves do not make the code a different one.
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain",
+                                "--untracked-files=no", "--", ".", ":!docs/benchmarks.md",
+                                ":!diagnostics/attribution/calibration_table.py", ":!README.md"],
+                               capture_output=True, text=True, check=False).stdout.strip()
+        commit += " with uncommitted changes" if dirty else ""
+    except OSError:
+        commit = "?"
+    return commit
 
 
 def write_docs_block(name: str, text: str, docs: Path = DOCS) -> None:
@@ -1043,6 +1076,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.write_docs:
             write_docs_block("populations", f"{machine_line()}\n\n{text}")
             write_docs_block("must-show", f"{machine_line()}\n\n{shown}")
+            write_docs_block("verdicts", readme_rows(results, _commit()), ROOT / "README.md")
         print(text, shown, sep="\n\n")
     else:
         for key, rs in groups(results).items():
