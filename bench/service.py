@@ -80,6 +80,9 @@ def server(env: dict[str, str] | None = None) -> Iterator[tuple[str, subprocess.
     port = free_port()
     environ = {k: v for k, v in os.environ.items()
                if not k.startswith("SIDEBANDS_") and not k.endswith("_NUM_THREADS")}
+    # The bench's 16 clients all come from 127.0.0.1: let one address hold every place, or the
+    # per-client limit (SIDEBANDS_MAX_REQUESTS_PER_CLIENT) would answer most of them 429.
+    environ.update({"SIDEBANDS_MAX_REQUESTS_PER_CLIENT": "1000", "SIDEBANDS_RESERVED_PLACES": "0"})
     environ.update(env or {})
     environ["PYTHONPATH"] = os.pathsep.join([str(ROOT), environ.get("PYTHONPATH", "")])
     start = time.monotonic()

@@ -66,7 +66,10 @@ def create_app(settings: ServiceSettings | None = None, *,
         pool = WorkerPool(settings.workers, queue_limit=settings.queue_limit,
                           timeout_s=settings.request_timeout_s,
                           warmup=jobs.warm_up if settings.warmup else None,
-                          nice=settings.worker_nice)
+                          nice=settings.worker_nice, client_limit=settings.client_limit,
+                          reserved=settings.places_reserved,
+                          memory_limit=settings.worker_memory_bytes,
+                          recycle_bytes=settings.worker_recycle_bytes)
         app.state.pool = pool
         app.state.spool_root = spool_root
         await pool.start()

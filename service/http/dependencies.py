@@ -30,6 +30,15 @@ async def get_pool(request: Request) -> WorkerPool:
     return request.app.state.pool
 
 
+def client_address(request: Request) -> str | None:
+    """Who sends the request, for the per-client limit: the peer's address.
+
+    The TCP peer, never a header a client writes (``X-Forwarded-For``): behind a reverse proxy
+    every request comes from the proxy, so there the proxy is the place to limit clients.
+    """
+    return request.client.host if request.client is not None else None
+
+
 def key_matches(given: str, keys: tuple[str, ...]) -> bool:
     """Whether ``given`` is one of ``keys``, in time independent of where they differ.
 

@@ -16,7 +16,15 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException
 
 from diagnostics.errors import InputError
-from service.http.pool import JobFailedError, JobTimeoutError, PoolBusyError, PoolClosedError, WorkerLostError
+from service.http.pool import (
+    ClientLimitError,
+    JobFailedError,
+    JobTimeoutError,
+    PoolBusyError,
+    PoolClosedError,
+    WorkerLostError,
+    WorkerMemoryError,
+)
 
 log = logging.getLogger("sidebands.service")
 
@@ -104,6 +112,26 @@ def install_error_handlers(app: FastAPI) -> None:
                                             f"(SIDEBANDS_QUEUE_LIMIT); retry after "
                                             f"{exc.retry_after_s} s",
                               {"Retry-After": str(exc.retry_after_s)})
+
+    @app.exception_handler(ClientLimitError)
+    async def _client_limit(request: Request, exc: ClientLimitError) -> JSONResponse:
+        if exc.reserved:
+            text = (f"you already have {exc.held} request(s) in this service and the places "
+                    "left are kept for clients with none (SIDEBANDS_RESERVED_PLACES)")
+        else:
+            text = (f"you already have {exc.held} request(s) in this service, as many as one "
+                    f"client may (SIDEBANDS_MAX_REQUESTS_PER_CLIENT = {exc.limit})")
+        return error_response(request, 429, f"{text}; wait for one to be answered, or retry "
+                                            f"after {exc.retry_after_s} s",
+                              {"Retry-After": str(exc.retry_after_s)})
+
+    @app.exception_handler(WorkerMemoryError)
+    async def _memory(request: Request, exc: WorkerMemoryError) -> JSONResponse:
+        log.warning("job over the worker memory cap: %s", exc)
+        return error_response(request, 413, f"the work this request needs is more memory than "
+                                            f"a worker may use ({exc.limit_bytes / 2**20:.0f} MB, "
+                                            "SIDEBANDS_WORKER_MEMORY_MB); the worker was "
+                                            "replaced; send a shorter record")
 
     @app.exception_handler(PoolClosedError)
     async def _closed(request: Request, exc: PoolClosedError) -> JSONResponse:

@@ -18,7 +18,17 @@ pools do not give:
 3. *A bounded, fair wait.* At most ``size + queue_limit`` requests are in the service at once
    (uploading, waiting or running, :meth:`WorkerPool.admission`); one more is refused at once
    (:class:`PoolBusyError`, answered 503 with ``Retry-After``) instead of queueing without end,
-   and those waiting get a worker in arrival order.
+   and those waiting get a worker in arrival order. One peer address may hold at most
+   ``client_limit`` of those places, and the last ``reserved`` places go only to a client that
+   holds none (:class:`ClientLimitError`, answered 429), so one client cannot fill the service.
+4. *Workers that cannot be captured.* Each worker runs under a data-segment limit
+   (``RLIMIT_DATA``, set before its warm-up), so an allocation past the cap raises
+   :class:`MemoryError` in the job instead of taking the machine's memory; the parent also
+   watches the worker's resident size while a job runs and kills it past the cap (memory the
+   limit does not count). Either way the request gets :class:`WorkerMemoryError` (413) and the
+   worker is replaced. After every job the worker reports its resident size (after returning
+   freed memory to the system); one still past ``recycle_bytes`` is replaced before its next
+   job, so one hostile upload does not leave a bloated worker to every later request.
 
 The event loop never blocks on a pipe: the wait for a worker's reply runs in a thread
 (``conn.recv`` returns, or raises ``EOFError`` the moment the worker dies). Workers are started
@@ -34,10 +44,14 @@ import asyncio
 import collections
 import contextlib
 import contextvars
+import ctypes
+import ctypes.util
+import gc
 import logging
 import math
 import multiprocessing
 import os
+import resource
 import signal
 import time
 import traceback
@@ -62,6 +76,11 @@ EXIT_GRACE_S = 5.0
 #: Whether the running task already holds a place (:meth:`WorkerPool.admission`).
 _ADMITTED: contextvars.ContextVar[bool] = contextvars.ContextVar("sidebands_admitted",
                                                                 default=False)
+#: Seconds between two looks at a running worker's resident size (the memory watchdog).
+WATCH_INTERVAL_S = 0.25
+#: A worker that dies mid-job while resident past this fraction of its cap is taken to have
+#: died of memory (the kernel's OOM killer, or an allocator that aborts).
+MEMORY_DEATH_FRACTION = 0.75
 #: The thread counts a worker sets to 1 (one compute thread per worker process).
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
                     "NUMBA_NUM_THREADS")
@@ -87,6 +106,44 @@ class JobTimeoutError(Exception):
     def __init__(self, timeout_s: float) -> None:
         super().__init__(f"the job ran past {timeout_s:g} s and was stopped")
         self.timeout_s = timeout_s
+
+
+class ClientLimitError(Exception):
+    """One client already holds as many places as it may (answered 429 with ``Retry-After``).
+
+    Attributes
+    ----------
+    held : int
+        Requests of this client in the service.
+    limit : int
+        The places it may hold: the per-client limit, or (``reserved``) those open to a client
+        that already holds one.
+    reserved : bool
+        True when the refusal is for the places kept for clients that hold none.
+    retry_after_s : int
+        Seconds after which a retry is likely to find room.
+    """
+
+    def __init__(self, held: int, limit: int, *, reserved: bool, retry_after_s: int) -> None:
+        super().__init__(f"client holds {held} of {limit} places")
+        self.held, self.limit, self.reserved = held, limit, reserved
+        self.retry_after_s = retry_after_s
+
+
+class WorkerMemoryError(Exception):
+    """A job needed more memory than a worker may use; its worker was replaced (answered 413).
+
+    Attributes
+    ----------
+    limit_bytes : int
+        The cap (``SIDEBANDS_WORKER_MEMORY_MB``).
+    how : str
+        What happened: an allocation refused in the worker, the watchdog, or the worker's death.
+    """
+
+    def __init__(self, limit_bytes: int, how: str) -> None:
+        super().__init__(f"the job needed more than {limit_bytes} bytes ({how})")
+        self.limit_bytes, self.how = limit_bytes, how
 
 
 class WorkerLostError(Exception):
@@ -115,6 +172,8 @@ class _Worker:
     #: The thread blocked in ``conn.recv``; the pipe is closed only after it returns, so that
     #: the descriptor is never reused under a pending read.
     pending: Future | None = None
+    #: Largest resident size (bytes) the watchdog saw during the current job.
+    peak_rss: int = 0
 
 
 @dataclass
@@ -130,8 +189,15 @@ class PoolStats:
     pids: list[int] = field(default_factory=list)
 
 
-def _worker_main(conn: Connection, warmup: Callable[[], Any] | None, nice: int = 0) -> None:
-    """A worker's life: warm up, say ready, then run one job per message until told to stop."""
+def _worker_main(conn: Connection, warmup: Callable[[], Any] | None, nice: int = 0,
+                 memory_limit: int | None = None, recycle_bytes: int | None = None) -> None:
+    """A worker's life: cap its memory, warm up, say ready, then run one job per message until
+    told to stop (or until a job runs out of memory: then it exits, to be replaced).
+
+    Every reply is ``(kind, resident_bytes, *payload)``: ``ok`` with the result,
+    ``input_error`` with the :class:`InputError`, ``memory`` with a summary, ``error`` with a
+    summary and the traceback.
+    """
     # Ctrl-C in the terminal reaches the whole process group; the server decides when workers
     # stop (it sends None), so a worker does not die mid-job on the user's interrupt.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -144,11 +210,16 @@ def _worker_main(conn: Connection, warmup: Callable[[], Any] | None, nice: int =
         # loop (uploads, health) still gets the CPU the moment it needs it.
         with contextlib.suppress(OSError):
             os.nice(nice)
+    if memory_limit:
+        _cap_memory(memory_limit)
     try:
         if warmup is not None:
             warmup()
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, which logs it
-        _reply(conn, ("failed", f"{type(exc).__name__}: {exc}", traceback.format_exc()))
+        why = f"{type(exc).__name__}: {exc}"
+        if isinstance(exc, MemoryError) and memory_limit:
+            why += f" (the warm-up needs more than the worker memory cap, {memory_limit} bytes)"
+        _reply(conn, ("failed", why, traceback.format_exc()))
         return
     if not _reply(conn, ("ready", os.getpid())):
         return
@@ -159,15 +230,77 @@ def _worker_main(conn: Connection, warmup: Callable[[], Any] | None, nice: int =
             return
         if message is None:
             return
-        fn, args, kwargs = message
-        try:
-            reply: tuple = ("ok", fn(*args, **kwargs))
-        except InputError as exc:  # pickles with its where and supply (errors.__reduce__)
-            reply = ("input_error", exc)
-        except BaseException as exc:  # noqa: BLE001 - a bug: the parent answers 500
-            reply = ("error", f"{type(exc).__name__}: {exc}", traceback.format_exc())
-        if not _reply(conn, reply):
+        reply = _run_job(*message)
+        if reply[0] == "memory":
+            # The heap may be fragmented and some library state half-built: reply, then exit
+            # (the parent replaces the worker), rather than serve the next job from it.
+            _reply(conn, (reply[0], _resident_bytes() or 0, *reply[1:]))
             return
+        if not _reply(conn, (reply[0], _settled_rss(recycle_bytes), *reply[1:])):
+            return
+
+
+def _run_job(fn: Callable[..., Any], args: tuple, kwargs: dict) -> tuple:
+    """Run one job; its reply without the resident size."""
+    try:
+        return ("ok", fn(*args, **kwargs))
+    except InputError as exc:  # pickles with its where and supply (errors.__reduce__)
+        return ("input_error", exc)
+    except MemoryError as exc:
+        # Built after the handler has dropped the traceback (and the frames holding the large
+        # arrays), so that the reply itself finds memory.
+        summary = f"{type(exc).__name__}: {exc}"
+    except BaseException as exc:  # noqa: BLE001 - a bug: the parent answers 500
+        return ("error", f"{type(exc).__name__}: {exc}", traceback.format_exc())
+    gc.collect()
+    return ("memory", summary)
+
+
+def _cap_memory(limit: int) -> None:
+    """Limit this process's data segment (heap and private mappings) to ``limit`` bytes.
+
+    ``RLIMIT_DATA`` counts what a job allocates (numpy arrays, the inflated bytes of a
+    decompressor) but not the shared libraries and reserved address space ``RLIMIT_AS`` would,
+    so the cap can sit close to the memory the worker may really use. A soft limit lowered
+    within the hard one; an allocation past it fails with :class:`MemoryError`.
+    """
+    with contextlib.suppress(ValueError, OSError, AttributeError):
+        _, hard = resource.getrlimit(resource.RLIMIT_DATA)
+        if hard != resource.RLIM_INFINITY:
+            limit = min(limit, hard)
+        resource.setrlimit(resource.RLIMIT_DATA, (limit, hard))
+
+
+def _settled_rss(recycle_bytes: int | None) -> int:
+    """This process's resident size after a job; past ``recycle_bytes`` only after the garbage
+    is collected and the allocator's free memory handed back (``malloc_trim``), so that a worker
+    is recycled for memory it really keeps, not for what glibc holds on to."""
+    rss = _resident_bytes() or 0
+    if recycle_bytes and rss > recycle_bytes:
+        gc.collect()
+        _malloc_trim()
+        rss = _resident_bytes() or 0
+    return rss
+
+
+def _malloc_trim() -> None:
+    with contextlib.suppress(OSError, AttributeError, TypeError):
+        name = ctypes.util.find_library("c")
+        if name:
+            ctypes.CDLL(name).malloc_trim(0)
+
+
+def resident_bytes(pid: int) -> int | None:
+    """Resident size of process ``pid`` in bytes (``/proc/<pid>/statm``); None when unknown."""
+    try:
+        with open(f"/proc/{pid}/statm", "rb") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _resident_bytes() -> int | None:
+    return resident_bytes(os.getpid())
 
 
 def _reply(conn: Connection, message: tuple) -> bool:
@@ -199,11 +332,26 @@ class WorkerPool:
         Module-level function each worker runs before it takes work.
     nice : int
         How much lower than the server's the workers' scheduling priority is (``os.nice``).
+    client_limit : int, optional
+        Places one client (peer address) may hold; default: no limit.
+    reserved : int
+        Places only a client holding none may take.
+    memory_limit : int, optional
+        Each worker's memory cap, bytes (``RLIMIT_DATA`` and the resident-size watchdog).
+    recycle_bytes : int, optional
+        A worker resident past this after a job is replaced before its next one.
     """
 
     def __init__(self, size: int, *, queue_limit: int, timeout_s: float,
-                 warmup: Callable[[], Any] | None = None, nice: int = 0) -> None:
+                 warmup: Callable[[], Any] | None = None, nice: int = 0,
+                 client_limit: int | None = None, reserved: int = 0,
+                 memory_limit: int | None = None, recycle_bytes: int | None = None) -> None:
         self.size = size
+        self.client_limit = client_limit
+        self.reserved = reserved
+        self.memory_limit = memory_limit
+        self.recycle_bytes = recycle_bytes
+        self._by_client: collections.Counter[str] = collections.Counter()
         self.nice = nice
         self.queue_limit = queue_limit
         self.timeout_s = timeout_s
@@ -274,31 +422,53 @@ class WorkerPool:
     # -- running jobs -----------------------------------------------------------------------
 
     @contextlib.contextmanager
-    def admission(self) -> Iterator[None]:
+    def admission(self, client: str | None = None) -> Iterator[None]:
         """Hold one of the ``size + queue_limit`` places of requests in the service.
 
         Taken when a request arrives, before its body is read, and held until it is answered,
         so that uploads in progress count too: at most ``size`` jobs run and ``queue_limit``
         more requests upload or wait, and the spool holds at most that many uploads.
 
+        Parameters
+        ----------
+        client : str, optional
+            Who asks (the peer address): it may hold at most ``client_limit`` places, and one
+            that holds any may not take the last ``reserved``. None: not counted per client.
+
         Raises
         ------
         PoolBusyError
             Every place is taken (answered 503 at once, the body unread).
+        ClientLimitError
+            This client holds its share (answered 429 at once, the body unread).
         PoolClosedError
             The pool is shutting down.
         """
         if self._closed:
             raise PoolClosedError("the service is shutting down")
-        if self._admitted >= self.size + self.queue_limit:
+        places = self.size + self.queue_limit
+        if self._admitted >= places:
             raise PoolBusyError(self._retry_after())
+        held = self._by_client[client] if client is not None else 0
+        if client is not None and self.client_limit is not None and held >= self.client_limit:
+            raise ClientLimitError(held, self.client_limit, reserved=False,
+                                   retry_after_s=self._retry_after())
+        if held and self._admitted >= places - self.reserved:
+            raise ClientLimitError(held, places - self.reserved, reserved=True,
+                                   retry_after_s=self._retry_after())
         self._admitted += 1
+        if client is not None:
+            self._by_client[client] += 1
         token = _ADMITTED.set(True)
         try:
             yield
         finally:
             _ADMITTED.reset(token)
             self._admitted -= 1
+            if client is not None:
+                self._by_client[client] -= 1
+                if not self._by_client[client]:
+                    del self._by_client[client]
 
     async def run(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         """Run ``fn(*args, **kwargs)`` in a worker and return its result.
@@ -325,12 +495,18 @@ class WorkerPool:
         try:
             worker.conn.send((fn, args, kwargs))
             worker.pending = self._threads.submit(worker.conn.recv)
-            reply = await asyncio.wait_for(asyncio.wrap_future(worker.pending), self.timeout_s)
+            reply = await self._watch(worker)
         except TimeoutError:
             self._retire(worker, "ran past the deadline")
             raise JobTimeoutError(self.timeout_s) from None
+        except WorkerMemoryError:
+            self._retire(worker, "grew past its memory cap")
+            raise
         except (EOFError, OSError) as exc:
             self._retire(worker, "died during a job")
+            if self.memory_limit and worker.peak_rss >= MEMORY_DEATH_FRACTION * self.memory_limit:
+                raise WorkerMemoryError(self.memory_limit, f"the worker died holding "
+                                        f"{worker.peak_rss} bytes") from exc
             raise WorkerLostError(f"worker {worker.number} died during the job") from exc
         except BaseException:
             # Cancelled (shutdown) or anything unexpected: nobody will read the reply, so the
@@ -341,13 +517,52 @@ class WorkerPool:
         elapsed = time.monotonic() - started
         self._mean_job_s += 0.2 * (elapsed - self._mean_job_s)
         worker.jobs += 1
-        self._release(worker)
-        kind = reply[0]
+        kind, rss = reply[0], reply[1]
+        if kind == "memory":
+            self._retire(worker, "ran out of memory in a job")
+            raise WorkerMemoryError(self.memory_limit or 0, reply[2])
+        if self.recycle_bytes and rss > self.recycle_bytes:
+            self._retire(worker, f"holds {rss / 2**20:.0f} MB after a job, past the recycling "
+                                 f"threshold of {self.recycle_bytes / 2**20:.0f} MB")
+        else:
+            self._release(worker)
         if kind == "ok":
-            return reply[1]
+            return reply[2]
         if kind == "input_error":
-            raise reply[1]
-        raise JobFailedError(reply[1], reply[2])
+            raise reply[2]
+        raise JobFailedError(reply[2], reply[3])
+
+    async def _watch(self, worker: _Worker) -> tuple:
+        """Wait for the worker's reply until the deadline, looking at its resident size.
+
+        Raises
+        ------
+        TimeoutError
+            Past ``timeout_s``.
+        WorkerMemoryError
+            Resident past ``memory_limit`` (memory ``RLIMIT_DATA`` does not count, such as
+            shared or file mappings written to).
+        EOFError, OSError
+            The worker died.
+        """
+        assert worker.pending is not None
+        reply = asyncio.wrap_future(worker.pending)
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + self.timeout_s
+        worker.peak_rss = 0
+        pid = worker.process.pid
+        while True:
+            remaining = deadline - loop.time()
+            if remaining <= 0:
+                raise TimeoutError
+            done, _ = await asyncio.wait({reply}, timeout=min(WATCH_INTERVAL_S, remaining))
+            if done:
+                return reply.result()
+            rss = resident_bytes(pid) if pid else None
+            if rss is not None:
+                worker.peak_rss = max(worker.peak_rss, rss)
+                if self.memory_limit and rss > self.memory_limit:
+                    raise WorkerMemoryError(self.memory_limit, f"resident {rss} bytes")
 
     async def _acquire(self) -> _Worker:
         if self._closed:
@@ -385,7 +600,9 @@ class WorkerPool:
     async def _spawn(self, *, initial: bool) -> None:
         parent, child = self._context.Pipe(duplex=True)
         self._numbers += 1
-        process = self._context.Process(target=_worker_main, args=(child, self._warmup, self.nice),
+        process = self._context.Process(target=_worker_main,
+                                        args=(child, self._warmup, self.nice, self.memory_limit,
+                                              self.recycle_bytes),
                                         name=f"sidebands-worker-{self._numbers}", daemon=True)
         loop = asyncio.get_running_loop()
         await loop.run_in_executor(self._threads, process.start)

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import shutil
 import tempfile
 from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 from python_multipart.exceptions import MultipartParseError
 from python_multipart.multipart import MultipartParser, parse_options_header
@@ -177,33 +178,96 @@ class Form:
     fields: dict[str, str] = field(default_factory=dict)
 
 
-async def body_chunks(request: Request, idle_timeout_s: float) -> AsyncIterator[bytes]:
-    """The request body as it arrives, refused when ``idle_timeout_s`` pass without a byte.
+@dataclass(frozen=True)
+class BodyPace:
+    """How fast a request body must arrive (the service settings of that name).
+
+    Attributes
+    ----------
+    idle_timeout_s : float
+        Longest wait for the next part of the body, s.
+    min_rate_bytes_s : float or None
+        Slowest average rate, bytes/s, counted from the start of the body once ``grace_s`` have
+        passed: the body is refused when ``received < min_rate_bytes_s * (elapsed - grace_s)``.
+        ``None``: no rate (only the idle timeout).
+    grace_s : float
+        Seconds before the rate applies.
+    """
+
+    idle_timeout_s: float
+    min_rate_bytes_s: float | None = None
+    grace_s: float = 0.0
+
+    @classmethod
+    def of(cls, settings: Any) -> BodyPace:
+        """The pace of a :class:`~service.http.settings.ServiceSettings`."""
+        return cls(settings.upload_idle_timeout_s, settings.upload_min_rate_bytes_s,
+                   settings.upload_grace_s)
+
+    def due(self, started: float, received: int) -> float:
+        """The loop time by which the next byte must have arrived, at the minimum rate."""
+        if self.min_rate_bytes_s is None:
+            return math.inf
+        return started + self.grace_s + received / self.min_rate_bytes_s
+
+
+async def body_chunks(request: Request, pace: BodyPace | float) -> AsyncIterator[bytes]:
+    """The request body as it arrives, refused 408 when it stalls or arrives too slowly.
 
     A request holds its place in the service (:meth:`~service.http.pool.WorkerPool.admission`)
-    while its body is read, so a client that stops sending (a stalled network, a slow-loris
-    attack) must not hold it for ever: uvicorn times out idle keep-alive connections, not a body
-    that stops half-way.
+    while its body is read, so a client that stops sending (a stalled network) must not hold it
+    for ever, and neither may one that sends a byte now and then (slow-loris): the idle timeout
+    alone restarts on every byte. So the body must also keep up an average rate: after
+    ``received`` bytes the next must arrive by ``grace_s + received / min_rate`` s from the start
+    of the body, a total time that grows with the body's size. uvicorn times out idle
+    keep-alive connections, not a body that stops or dribbles half-way.
+
+    Parameters
+    ----------
+    request : Request
+    pace : BodyPace or float
+        The limits; a number is an idle timeout alone (s).
 
     Raises
     ------
     FormError
-        408 after ``idle_timeout_s`` without data.
+        408 (with ``Connection: close``, which frees the connection too) when the body stalls
+        for ``idle_timeout_s`` or falls behind the minimum rate.
     """
+    if not isinstance(pace, BodyPace):
+        pace = BodyPace(float(pace))
+    loop = asyncio.get_running_loop()
+    started = loop.time()
+    received = 0
     stream = request.stream().__aiter__()
     while True:
+        now = loop.time()
+        behind = pace.due(started, received) - now < pace.idle_timeout_s
+        wait = max(0.0, pace.due(started, received) - now) if behind else pace.idle_timeout_s
         try:
-            chunk = await asyncio.wait_for(stream.__anext__(), idle_timeout_s)
+            chunk = await asyncio.wait_for(stream.__anext__(), wait)
         except StopAsyncIteration:
             return
         except TimeoutError:
-            raise FormError(408, f"no part of the body arrived for {idle_timeout_s:g} s; send "
-                                 "the whole request without pausing") from None
+            raise FormError(408, _slow_detail(pace, received, loop.time() - started) if behind
+                            else f"no part of the body arrived for {pace.idle_timeout_s:g} s; "
+                                 "send the whole request without pausing",
+                            headers={"Connection": "close"}) from None
+        received += len(chunk)
         yield chunk
 
 
+def _slow_detail(pace: BodyPace, received: int, elapsed_s: float) -> str:
+    """The 408 ``detail`` of a body that fell behind the minimum rate."""
+    rate = pace.min_rate_bytes_s or 0.0
+    return (f"the request body arrives too slowly: {received} bytes in {elapsed_s:.1f} s, under "
+            f"this service's minimum of {rate / 1024:g} kB/s (SIDEBANDS_UPLOAD_MIN_RATE_KB_S) "
+            f"after {pace.grace_s:g} s of grace (SIDEBANDS_UPLOAD_GRACE_S); send the whole "
+            "request at once, over a faster link")
+
+
 async def read_form(request: Request, directory: Path, *, file_fields: tuple[str, ...],
-                    text_fields: tuple[str, ...], idle_timeout_s: float) -> Form:
+                    text_fields: tuple[str, ...], pace: BodyPace | float) -> Form:
     """Stream a ``multipart/form-data`` body into ``directory`` as it arrives.
 
     Parameters
@@ -214,15 +278,15 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
     file_fields, text_fields : tuple of str
         The fields the route takes; any other is refused, so a misspelt field is not silently
         ignored.
-    idle_timeout_s : float
-        Longest wait for the next part of the body (:func:`body_chunks`).
+    pace : BodyPace or float
+        How fast the body must arrive (:func:`body_chunks`); a number is an idle timeout (s).
 
     Raises
     ------
     FormError
         400: not multipart, no boundary, a malformed or truncated body, a part without a name,
-        an unknown or repeated field. 408: the body stalled. 422: a text field that is not
-        UTF-8 or too long.
+        an unknown or repeated field. 408: the body stalled or arrived too slowly. 422: a text
+        field that is not UTF-8 or too long.
     BodyTooLarge
         From the body limit, as soon as the body crosses it.
     """
@@ -308,7 +372,7 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
         "on_headers_finished": on_headers_finished, "on_part_data": on_part_data,
         "on_part_end": on_part_end, "on_end": on_end})
     try:
-        async for chunk in body_chunks(request, idle_timeout_s):
+        async for chunk in body_chunks(request, pace):
             if chunk:
                 parser.write(chunk)
                 await _flush(state.writes)

@@ -11,18 +11,24 @@ from starlette.requests import ClientDisconnect
 
 from diagnostics.errors import InputError
 from service.http.schemas import ErrorResponse
-from service.http.uploads import MAX_TEXT_FIELD_BYTES, FormError, body_chunks
+from service.http.uploads import MAX_TEXT_FIELD_BYTES, BodyPace, FormError, body_chunks
 
 _WHY = {
     400: "Malformed request: not the body type the route takes, a broken multipart or JSON "
          "body, an unknown or repeated field, or a bad query parameter.",
     401: "Missing or wrong X-API-Key (only when SIDEBANDS_API_KEYS is set).",
-    413: "Request body over SIDEBANDS_MAX_UPLOAD_MB; refused on its Content-Length before it is "
-         "read, or as soon as a chunked body crosses the limit.",
+    408: "The request body stalled for SIDEBANDS_UPLOAD_IDLE_TIMEOUT_S, or arrived slower than "
+         "SIDEBANDS_UPLOAD_MIN_RATE_KB_S after SIDEBANDS_UPLOAD_GRACE_S; its place is freed.",
+    413: "Request body over SIDEBANDS_MAX_UPLOAD_MB (refused on its Content-Length before it is "
+         "read, or as soon as a chunked body crosses the limit), or work that needs more memory "
+         "than a worker may use (SIDEBANDS_WORKER_MEMORY_MB; the worker is replaced).",
     415: "The uploaded file is neither MCAP (by its magic bytes) nor CSV (a header row starting "
          "with time_s).",
     422: "Unreadable or unusable content: the detail names the file, field, key or value and what "
          "would work (the command line's message).",
+    429: "This client (its address) already has SIDEBANDS_MAX_REQUESTS_PER_CLIENT requests in the "
+         "service, or holds some and only the places kept for other clients are left "
+         "(SIDEBANDS_RESERVED_PLACES); Retry-After says when to retry.",
     500: "A bug; the detail carries the request id to report.",
     503: "Every worker busy and the queue full (Retry-After says when to retry), or the service "
          "still starting or shutting down.",
@@ -35,7 +41,7 @@ def error_responses(*codes: int) -> dict[int | str, dict[str, Any]]:
     out: dict[int | str, dict[str, Any]] = {}
     for code in codes:
         entry: dict[str, Any] = {"model": ErrorResponse, "description": _WHY[code]}
-        if code == 503:
+        if code in (429, 503):
             entry["headers"] = {"Retry-After": {"description": "Seconds to wait before retrying.",
                                                 "schema": {"type": "integer"}}}
         out[code] = entry
@@ -79,8 +85,7 @@ async def read_scenario_body(request: Request) -> dict[str, Any]:
     """
     chunks = bytearray()
     try:
-        async for chunk in body_chunks(request,
-                                       request.app.state.settings.upload_idle_timeout_s):
+        async for chunk in body_chunks(request, BodyPace.of(request.app.state.settings)):
             chunks += chunk
             if len(chunks) > MAX_TEXT_FIELD_BYTES:
                 raise FormError(413, f"a scenario is a few kB; this body is over "

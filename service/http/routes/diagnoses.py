@@ -12,11 +12,12 @@ from diagnostics.errors import InputError
 from diagnostics.recordings import sniff_format
 from diagnostics.recordings.text_format import looks_like_numbers
 from service.http import jobs
-from service.http.dependencies import PoolDep, require_api_key
+from service.http.dependencies import PoolDep, client_address, require_api_key
 from service.http.errors import DIAGNOSIS_SUPPLY, RouteInputError
 from service.http.routes.common import error_responses, parse_tables
 from service.http.schemas import DiagnosisResult, diagnosis_form_schema
 from service.http.uploads import (
+    BodyPace,
     Form,
     FormError,
     UploadedFile,
@@ -37,7 +38,7 @@ TEXT_FIELDS = ("gearset", "topic", "axis", *OPTION_FIELDS)
     "/v1/diagnoses", response_model=DiagnosisResult, summary="Diagnose a recording",
     responses={200: {"description": "The contract's diagnosis report (with `spectrum` only "
                                     "when include=spectrum)."},
-               **error_responses(400, 401, 413, 415, 422, 500, 503, 504)},
+               **error_responses(400, 401, 408, 413, 415, 422, 429, 500, 503, 504)},
     openapi_extra={"requestBody": {"required": True, "content": {"multipart/form-data": {
         "schema": diagnosis_form_schema(),
         "encoding": {"file": {"contentType": "application/octet-stream"},
@@ -55,12 +56,12 @@ async def create_diagnosis(
     (MCAP magic, CSV header); reading and analysis run in a worker process.
     """
     # A place is taken before the body is read: a full service sheds load without reading it.
-    with pool.admission():
+    with pool.admission(client_address(request)):
         directory = request_spool(request.app.state.spool_root)
         try:
             form = await read_form(request, directory, file_fields=FILE_FIELDS,
                                    text_fields=TEXT_FIELDS,
-                                   idle_timeout_s=request.app.state.settings.upload_idle_timeout_s)
+                                   pace=BodyPace.of(request.app.state.settings))
             arguments = _job_arguments(form, include_spectrum=include == "spectrum")
             try:
                 body = await pool.run(jobs.diagnose_job, **arguments)

@@ -10,7 +10,7 @@ from starlette.background import BackgroundTask
 
 from diagnostics.errors import InputError
 from service.http import jobs
-from service.http.dependencies import PoolDep, SettingsDep, require_api_key
+from service.http.dependencies import PoolDep, SettingsDep, client_address, require_api_key
 from service.http.errors import SCENARIO_SUPPLY, RouteInputError
 from service.http.routes.common import error_responses, read_scenario_body
 from service.http.uploads import remove_spool, request_spool
@@ -31,7 +31,7 @@ SCENARIO_BODY = {"requestBody": {"required": True, "content": {"application/json
                                     "with the scenario and ground truth in its metadata).",
                      "content": {t: {"schema": {"type": "string", "format": "binary"}}
                                  for t in MEDIA_TYPES.values()}},
-               **error_responses(400, 401, 413, 422, 500, 503, 504)},
+               **error_responses(400, 401, 408, 413, 422, 429, 500, 503, 504)},
     openapi_extra=SCENARIO_BODY)
 async def create_simulation(
         request: Request, pool: PoolDep, settings: SettingsDep,
@@ -49,7 +49,7 @@ async def create_simulation(
     SIDEBANDS_MAX_SIMULATION_STEPS (start-up transient included) is refused 422 before any
     integration. Feasibility warnings come back in `X-Sidebands-Warning` headers.
     """
-    with pool.admission():
+    with pool.admission(client_address(request)):
         scenario = await read_scenario_body(request)
         bounds = jobs.SimulationBounds(settings.max_simulation_s,
                                        settings.max_simulation_samples,

@@ -121,12 +121,17 @@ def wait_until_ok(server: Server, timeout_s: float = START_TIMEOUT_S) -> float:
 
 @pytest.fixture(scope="session")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    """The service the tests share: 2 workers, keys on, 16 MB bodies, 60 s deadline."""
+    """The service the tests share: 2 workers, keys on, 16 MB bodies, 60 s deadline, no
+    per-client limit below its 34 places."""
     with running_server(tmp_path_factory.mktemp("service"), SIDEBANDS_WORKERS="2",
                         SIDEBANDS_API_KEYS=",".join(API_KEYS),
                         SIDEBANDS_MAX_UPLOAD_MB=str(MAX_UPLOAD_MB),
                         SIDEBANDS_QUEUE_LIMIT="32", SIDEBANDS_REQUEST_TIMEOUT_S="60",
-                        SIDEBANDS_MAX_SIMULATION_S="10") as s:
+                        SIDEBANDS_MAX_SIMULATION_S="10",
+                        # Every test client is 127.0.0.1: the load test's 16 at once are 16
+                        # clients, not one over its share.
+                        SIDEBANDS_MAX_REQUESTS_PER_CLIENT="34",
+                        SIDEBANDS_RESERVED_PLACES="0") as s:
         yield s
 
 
