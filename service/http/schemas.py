@@ -17,7 +17,7 @@ from diagnostics.report import DiagnosisReport
 
 
 class ErrorResponse(BaseModel):
-    """Every error answer (400, 401, 413, 415, 422, 500, 503, 504)."""
+    """Every error answer (400, 401, 408, 413, 415, 422, 429, 500, 503, 504)."""
 
     detail: str = Field(description="One line: what is wrong (naming the form field, key or "
                                     "value at fault) and what to send instead.")
