@@ -51,11 +51,16 @@ from diagnostics.attribution.families import (
     FamilyAnalysis,
     FamilyEvidence,
     MemberOrders,
+    coinciding,
     family_evidence,
     summarize,
 )
 from diagnostics.attribution.planet_separation import PlanetView, envelope_analysis
-from diagnostics.attribution.verdicts import AttributionResult, attribute_families
+from diagnostics.attribution.verdicts import (
+    AttributionResult,
+    attribute_families,
+    separating_revolutions,
+)
 from diagnostics.errors import InputError, InsufficientDataError
 from diagnostics.kinematics import (
     GearSet,
@@ -301,6 +306,8 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
         # Too short a record is refused as such before its mesh lines are looked for: one or two
         # revolutions cannot resolve them, and a "no mesh line" message would blame the facts.
         length_warnings = check_record_length(tracked, orders, recording.source, settings)
+        # The families as this record resolves them: coinciding or unresolved from the grid.
+        orders = orders.in_record(tracked.signal.revolutions, settings)
         known = machine_lines(tracked, context)
         check_machine(tracked, context.gearset, recording.source, settings, recording, known)
         warnings = [*tracked.warnings, *length_warnings]
@@ -704,42 +711,78 @@ def check_record_length(tracked: TrackedRecord, orders: MemberOrders, source: st
     """Stage 3: whether the record holds the revolutions that separate the families.
 
     On a turning carrier a family is seen by the fractional part of its orders against the
-    healthy grid of whole orders, so the judgeable families' fractions and the grid (0) must be
+    healthy grid of whole orders, so the judgeable families' fractions and the grid (0) should be
     ``separation_bins`` resolution bins apart (:func:`~diagnostics.orders.order_spectrum.
-    required_revolutions` on the circle of one order).
+    required_revolutions` on the circle of one order). What this record does not resolve is a
+    fact of it, not a reason to refuse what it does (:meth:`MemberOrders.in_record`): two
+    families closer than ``merge_bins`` bins coincide in it (judged as ``Z_s = Z_p`` families
+    are), a family closer to the grid than ``refuse_below * separation_bins`` bins is not
+    judged; each is a warning with the revolutions that would separate them.
 
     Returns
     -------
     tuple of str
-        A warning when the record holds fewer revolutions than needed (but at least
-        ``refuse_below`` of them), else nothing.
+        The warnings: families coinciding in this record, families it cannot tell from the
+        grid, and a record shorter than the separation of the rest needs.
 
     Raises
     ------
     InsufficientDataError
-        Fewer than ``refuse_below`` of the revolutions needed; the message gives the length.
+        Every judgeable family is closer to the grid than the record resolves (nothing can be
+        judged); the message gives the length that would judge the farthest.
     """
-    if orders.rotating_carrier:
-        fractions = {m: [orders.members[m] % 1.0, (1.0 - orders.members[m] % 1.0) % 1.0]
-                     for m in orders.judgeable}
-        need = required_revolutions({"healthy grid": [0.0], **fractions}, period=1.0,
-                                    separation_bins=settings.separation_bins)
-        min_sep, pair, needed = (need.min_separation, " and ".join(need.closest_families),
-                                 need.whole_revolutions)
-    else:
-        # No planet-pass grid: input-shaft orders, whole orders one apart.
-        min_sep, pair = 1.0, ""
-        needed = math.ceil(settings.separation_bins / min_sep - 1e-9)
     revs = tracked.signal.revolutions
-    if revs >= needed:
-        return ()
     speed = tracked.signal.speed_range_hz[0]
-    msg = (f"the record holds {revs:.1f} {orders.reference_shaft} revolutions; separating the "
-           f"{pair} sidebands ({min_sep:.4f} orders apart) needs {needed} "
-           f"({needed / speed:.1f} s at {speed:.3f} rev/s)")
-    if revs < settings.refuse_below * needed:
-        raise InsufficientDataError(msg + ": record a longer run", source)
-    return (msg,)
+    if not orders.rotating_carrier:
+        # No planet-pass grid: input-shaft orders, whole orders one apart.
+        needed = math.ceil(settings.separation_bins - 1e-9)
+        if revs >= needed:
+            return ()
+        msg = (f"the record holds {revs:.1f} {orders.reference_shaft} revolutions; separating the "
+               f" sidebands (1.0000 orders apart) needs {needed} ({needed / speed:.1f} s at "
+               f"{speed:.3f} rev/s)")
+        if revs < settings.refuse_below * needed:
+            raise InsufficientDataError(msg + ": record a longer run", source)
+        return (msg,)
+    seen = orders.in_record(revs, settings)
+
+    def length(distance: float) -> str:
+        n = separating_revolutions(distance, settings)
+        return f"{n} ({n / speed:.1f} s at {speed:.3f} rev/s)"
+
+    judged = [m for m in seen.judgeable if seen.grid_distance(m) > 1e-9]
+    if seen.unresolved and not judged:
+        m, d = max(seen.unresolved.items(), key=lambda item: item[1])
+        raise InsufficientDataError(
+            f"the record holds {revs:.1f} {orders.reference_shaft} revolutions; separating the "
+            f"healthy grid and {m} sidebands ({d:.4f} orders apart) needs {length(d)}: record a "
+            "longer run", source)
+    notes = [f"the {m} family lies {d:.4f} orders from the healthy grid, closer than the "
+             f"record's {revs:.1f} revolutions resolve ({length(d)} would separate them): the "
+             f"{m} is not judged" for m, d in seen.unresolved.items()]
+    groups: dict[str, list[float]] = {"healthy grid": [0.0]}
+    for m in judged:
+        partner = next((g for g in groups if g != "healthy grid"
+                        and any(seen.coincide(m, o) for o in g.split(" and "))), None)
+        fractions = [orders.members[m] % 1.0, (1.0 - orders.members[m] % 1.0) % 1.0]
+        if partner is None:
+            groups[m] = fractions
+            continue
+        groups[f"{partner} and {m}"] = groups.pop(partner) + fractions
+        for o in partner.split(" and "):
+            if seen.coincide(m, o) and not coinciding(orders.members, m, o):
+                d = orders.separation(m, o)
+                notes.append(f"the {o} and {m} sideband families are {d:.4f} orders apart, "
+                             f"closer than the record's {revs:.1f} revolutions resolve "
+                             f"({length(d)} would separate them): they are judged as "
+                             "coinciding families")
+    need = required_revolutions(groups, period=1.0, separation_bins=settings.separation_bins)
+    if revs < need.whole_revolutions:
+        notes.append(f"the record holds {revs:.1f} {orders.reference_shaft} revolutions; "
+                     f"separating the {' and '.join(need.closest_families)} sidebands "
+                     f"({need.min_separation:.4f} orders apart) needs {need.whole_revolutions} "
+                     f"({need.whole_revolutions / speed:.1f} s at {speed:.3f} rev/s)")
+    return tuple(notes)
 
 
 def attribute(analysis: FamilyAnalysis, tracked: TrackedRecord, context: GearContext,

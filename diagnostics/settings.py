@@ -256,6 +256,14 @@ class DiagnosisSettings(BaseModel):
     #: Without a tachometer the declared speed is refined within this fraction (0 turns the
     #: refinement and the ridge tracking off): a nameplate or rounded speed is within 3 %.
     speed_search_fraction: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    #: Highest degree of the speed profile fitted through the mesh ridge's frames (and, plus one,
+    #: of the phase fitted along it): a drift of up to two cycles of a slow oscillation within
+    #: the record (a sine of 1 % at order 100 moves the line an order) needs more than the
+    #: quadratic of a steady run-up.
+    ridge_max_degree: PositiveInt = 6
+    #: Frames of the ridge per coefficient of its speed profile, at least (frames of 4
+    #: revolutions, half overlapping: a degree-6 profile needs 21, 42 revolutions).
+    ridge_frames_per_degree: PositiveInt = 3
     #: A record refused for missing mesh lines, without a tachometer, is searched this far
     #: around the speed used for the speed at which they would be there (named in the message).
     speed_hint_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6

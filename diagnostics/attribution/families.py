@@ -143,6 +143,16 @@ class MemberOrders:
     held : tuple of str
         Members whose run-out moves no line to a new order (the held member when its ``H_x/c``
         is whole): judged only against a baseline record.
+    coincide_within : float
+        Two members' families coincide when their fractional orders are closer than this
+        (orders, :func:`coinciding`): exactly equal ones (``Z_s = Z_p``) for the gear set alone,
+        closer than the record resolves for a record (:meth:`in_record`).
+    unresolved : mapping
+        Members whose family lies closer to the healthy grid than the record resolves (member ->
+        distance of its fractional orders from the nearest whole order, orders): no fit of this
+        record separates their lines from the grid's, so they are not judged.
+    revolutions : float or None
+        The record's revolutions (None: the gear set alone).
     """
 
     reference_shaft: str
@@ -151,6 +161,9 @@ class MemberOrders:
     n_planets: int
     rotating_carrier: bool
     held: tuple[str, ...]
+    coincide_within: float = 1e-9
+    unresolved: Mapping[str, float] = field(default_factory=dict)
+    revolutions: float | None = None
 
     @classmethod
     def of(cls, gearset: GearSet) -> MemberOrders:
@@ -170,8 +183,44 @@ class MemberOrders:
 
     @property
     def judgeable(self) -> list[str]:
-        """Members whose run-out shows as a family of its own."""
-        return [m for m in self.members if m not in self.held]
+        """Members whose run-out shows as a family of its own (in this record, when one is given:
+        not closer to the grid than it resolves)."""
+        return [m for m in self.members if m not in self.held and m not in self.unresolved]
+
+    def grid_distance(self, member: str) -> float:
+        """Distance of a member's fractional orders from the nearest whole order (orders)."""
+        f = self.members[member] % 1.0
+        return min(f, 1.0 - f)
+
+    def separation(self, a: str, b: str) -> float:
+        """Distance between two members' fractional orders on the circle of one order, mirrored
+        (a line ``l H_m + H_a/c + k`` meets ``l H_m - H_b/c + k'`` when the fractions add to 1)."""
+        return fraction_separation(self.members[a], self.members[b])
+
+    def coincide(self, a: str, b: str) -> bool:
+        """Whether members ``a`` and ``b`` have coinciding families (``coincide_within``)."""
+        return coinciding(self.members, a, b, self.coincide_within)
+
+    def in_record(self, revolutions: float, settings: DiagnosisSettings = DEFAULT_SETTINGS,
+                  ) -> MemberOrders:
+        """The orders as a record of ``revolutions`` whole revolutions sees them.
+
+        Two families whose fractional orders are closer than ``merge_bins`` resolution bins
+        (``1 / R`` orders) share their fitted columns (:func:`family_evidence`): no fit of this
+        record tells them apart, so they coincide here as ``Z_s = Z_p`` families do everywhere
+        (:mod:`diagnostics.attribution.verdicts`). A family closer to the healthy grid than
+        ``refuse_below * separation_bins`` bins (the grid's lines are far stronger than any
+        run-out's) is unresolved: not judged. Without a turning carrier there is no planet-pass
+        grid of fractional orders, and the orders are returned as they are.
+        """
+        if not self.rotating_carrier or revolutions <= 0:
+            return self
+        res = 1.0 / revolutions
+        grid_reach = settings.refuse_below * settings.separation_bins * res
+        unresolved = {m: self.grid_distance(m) for m in self.members if m not in self.held
+                      and 1e-9 < self.grid_distance(m) < grid_reach}
+        return replace(self, coincide_within=max(settings.merge_bins * res, 1e-9),
+                       unresolved=unresolved, revolutions=float(revolutions))
 
 
 @dataclass(frozen=True)
@@ -642,7 +691,7 @@ def _member_family(member: str, lines: list[Candidate], orders: MemberOrders,
                    spreading: Mapping[int, np.ndarray] | None = None) -> FamilyEvidence:
     """One member's readings, detection and the chance that noise explains them; ``spreading``
     is the power stronger lines explain of each fitted column (harmonic -> per column)."""
-    judgeable = member not in orders.held and bool(lines)
+    judgeable = member not in orders.held and member not in orders.unresolved and bool(lines)
     floor = settings.dynamic_range * fit.mesh_amplitude
     reach = settings.plausible_shift_per_planet * orders.n_planets
     by_column: dict[tuple[int, int] | None, LineReading] = {}
@@ -804,11 +853,18 @@ def summed_log10_p_noise(first_order: list[LineReading] | tuple[LineReading, ...
     return best_top_sum(y, settings.energy_top_k).log10_p_noise
 
 
-def coinciding(member_orders: Mapping[str, float], a: str, b: str) -> bool:
-    """Whether two members' families share their fractional orders (``Z_s = Z_p``, mirrored)."""
-    fa = member_orders[a] % 1.0
-    fb = member_orders[b] % 1.0
-    return min(abs(fa - fb), abs(fa + fb - 1.0), 1 - abs(fa - fb)) < 1e-9
+def fraction_separation(ha: float, hb: float) -> float:
+    """Distance between the fractional parts of two orders on the circle of one order, mirrored
+    (``H_a/c`` meets ``-H_b/c`` modulo 1 when the fractions add to 1), orders."""
+    fa, fb = ha % 1.0, hb % 1.0
+    return min(abs(fa - fb), abs(fa + fb - 1.0), 1 - abs(fa - fb))
+
+
+def coinciding(member_orders: Mapping[str, float], a: str, b: str,
+               tolerance: float = 1e-9) -> bool:
+    """Whether two members' families share their fractional orders (``Z_s = Z_p``, mirrored), or
+    come closer than ``tolerance`` orders (a record's resolution: :meth:`MemberOrders.in_record`)."""
+    return fraction_separation(member_orders[a], member_orders[b]) < tolerance
 
 
 def evidence_of(family: FamilyEvidence, limit: int = DEFAULT_SETTINGS.evidence_lines,

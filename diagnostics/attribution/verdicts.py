@@ -73,7 +73,7 @@ def attribute_families(analysis: FamilyAnalysis,
     """
     families, orders = analysis.families, analysis.orders
     attributions: list[Attribution] = []
-    ambiguities = [*coincidence_notes(orders), *explained_notes(analysis)]
+    ambiguities = [*coincidence_notes(orders, settings), *explained_notes(analysis)]
     detected = [m for m in orders.judgeable if families[m].detected]
     # A member seen only through lines it shares with another member that stands out on its own
     # is explained by that member (e.g. 3 H_p/c within half a bin of H_r/c): not a second fault.
@@ -83,7 +83,7 @@ def attribute_families(analysis: FamilyAnalysis,
     for m in detected:
         if m in handled:
             continue
-        partners = [o for o in detected if o != m and coinciding(orders.members, m, o)]
+        partners = [o for o in detected if o != m and orders.coincide(m, o)]
         env = envelope_of(families[m])
         group = [m, *partners]
         handled.update(group)
@@ -103,9 +103,9 @@ def attribute_families(analysis: FamilyAnalysis,
                     "decided_by": "planet-pass windows"}))
         else:
             ambiguities.append(f"the {' and '.join(group)} sideband families coincide: these lines "
-                               "could come from either (a tachometer would let the planet-pass "
-                               "windows tell them apart); the attribution is split between "
-                               "them, each at the family's detection probability")
+                               f"could come from either ({_how_to_tell(group, orders)}); the "
+                               "attribution is split between them, each at the family's "
+                               "detection probability")
             attributions.extend(attribution_from(
                 families[g], env, 1.0, planet_known, g, settings).model_copy(update={
                     "coincides_with": tuple(o for o in group if o != g)}) for g in group)
@@ -125,8 +125,9 @@ def unjudged_members(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEF
     ``l H_m + s n H_x/c + k`` lies within half a resolution bin of the healthy grid
     ``l H_m + k`` (``H_x/c`` a whole number, e.g. ``Z_r`` a multiple of ``Z_p``, or a fraction
     closer to a whole order than half a bin of this record) and is dropped, so no fitted line
-    can reveal the run-out (the held member is :func:`~diagnostics.attribution.baseline.
-    judge_held_members`' to report).
+    can reveal the run-out; a member whose family is closer to the grid than the record resolves
+    (:meth:`~diagnostics.attribution.families.MemberOrders.in_record`) likewise (the held
+    member is :func:`~diagnostics.attribution.baseline.judge_held_members`' to report).
     """
     orders = analysis.orders
     out = []
@@ -146,6 +147,14 @@ def unjudged_members(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEF
                                f"{level:.1f} dB over its band's median): a run-out's sidebands "
                                "would lie under the noise; record with less noise or nearer "
                                "the mesh"))
+            continue
+        if m in orders.unresolved:
+            d = orders.unresolved[m]
+            out.append((m, f"H_{m[0]}/c = {h:.4f} lies {d:.4f} orders from a whole order, closer "
+                           f"than this record's {orders.revolutions:.0f} revolutions resolve "
+                           f"from the healthy grid's far stronger lines "
+                           f"({separating_revolutions(d, settings)} would separate them): "
+                           "record a longer run"))
             continue
         why = ("is a whole order" if abs(h - round(h)) < 1e-9 else
                f"is within half a resolution bin ({0.5 / analysis.fit.revolutions:.4f} orders) "
@@ -172,23 +181,53 @@ def explained_notes(analysis: FamilyAnalysis) -> list[str]:
     return notes
 
 
-def coincidence_notes(orders: MemberOrders) -> list[str]:
-    """One note per pair of judgeable members whose families coincide."""
+def coincidence_notes(orders: MemberOrders, settings: DiagnosisSettings = DEFAULT_SETTINGS,
+                      ) -> list[str]:
+    """One note per pair of judgeable members whose families coincide: by the gear set
+    (``Z_s = Z_p``), or in this record (closer than it resolves, with the revolutions that would
+    separate them)."""
     judgeable = orders.judgeable
     notes = []
     for i, a in enumerate(judgeable):
         for b in judgeable[i + 1:]:
-            if coinciding(orders.members, a, b):
-                notes.append(f"{a} and {b} sideband families coincide (H_{a[0]}/c = "
-                             f"{orders.members[a]:.4f}, H_{b[0]}/c = {orders.members[b]:.4f})")
+            if not orders.coincide(a, b):
+                continue
+            note = (f"{a} and {b} sideband families coincide (H_{a[0]}/c = "
+                    f"{orders.members[a]:.4f}, H_{b[0]}/c = {orders.members[b]:.4f})")
+            if not coinciding(orders.members, a, b):
+                d = orders.separation(a, b)
+                note += (f" in this record: their fractional orders are {d:.4f} orders apart, "
+                         f"closer than its {orders.revolutions:.0f} revolutions resolve "
+                         f"({separating_revolutions(d, settings)} would separate them)")
+            notes.append(note)
     return notes
+
+
+def separating_revolutions(distance: float, settings: DiagnosisSettings = DEFAULT_SETTINGS) -> int:
+    """Revolutions that put two lines ``distance`` orders apart ``separation_bins`` bins apart."""
+    return math.ceil(settings.separation_bins / distance - 1e-9)
+
+
+def _how_to_tell(group: list[str], orders: MemberOrders) -> str:
+    """What would tell coinciding members apart: a tachometer's planet-pass windows (a planet and
+    one other member), a longer record (families that coincide only in this record)."""
+    ways = []
+    if "planet" in group and len(group) == 2:
+        ways.append("a once-per-turn carrier tachometer would let the planet-pass windows tell "
+                    "them apart")
+    if not all(coinciding(orders.members, a, b) for a in group for b in group if a != b):
+        ways.append("a longer record would separate them")
+    return "; ".join(ways) or "nothing in a record of this gear set tells them apart"
 
 
 def decide_by_localisation(group: list[str], env: EnvelopeAnalysis, planet_known: bool,
                            settings: DiagnosisSettings = DEFAULT_SETTINGS) -> str | None:
-    """Sun or planet, when their families coincide, from where the modulation lives."""
-    if not planet_known or env.planet_shares is None or set(group) - {"sun", "planet"}:
+    """A planet or the other member (sun or ring), when their families coincide, from where the
+    modulation lives: one planet's window, or every planet's alike (a sun's or a turning ring's
+    run-out modulates every planet's mesh with it)."""
+    if not planet_known or env.planet_shares is None or len(group) != 2 or "planet" not in group:
         return None
+    other = next(g for g in group if g != "planet")
     shares = np.sort(np.asarray(env.planet_shares))[::-1]
     n = shares.size
     # One planet standing out from every other (the rule that names the planet) is a planet
@@ -196,7 +235,7 @@ def decide_by_localisation(group: list[str], env: EnvelopeAnalysis, planet_known
     if n > 1 and shares[0] > settings.planet_share_factor * shares[1]:
         return "planet"
     if shares[0] < settings.sun_share_factor / n:
-        return "sun"
+        return other
     return None
 
 

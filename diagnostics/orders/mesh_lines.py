@@ -416,6 +416,15 @@ def _pattern_scan(power: np.ndarray, df: float, orders: np.ndarray, shares: np.n
     return float(scales[best]), snr[best]
 
 
+def ridge_degree(frames: int, settings: DiagnosisSettings = DEFAULT_SETTINGS) -> int:
+    """Degree of the polynomial speed profile fitted through ``frames`` frames of the ridge: up
+    to ``ridge_max_degree`` (a drift of a cycle or two within the record, as a slow
+    oscillation of the load), with at least ``ridge_frames_per_degree`` frames per coefficient
+    so that a frame's error does not become a wiggle of the profile."""
+    return int(max(2, min(settings.ridge_max_degree,
+                          frames // settings.ridge_frames_per_degree - 1)))
+
+
 def angle_from_mesh_ridge(x: np.ndarray, fs: float, t0: float, gearset: GearSet,
                           speed_hz: float, search_fraction: float = 0.03,
                           settings: DiagnosisSettings = DEFAULT_SETTINGS) -> ShaftAngle | None:
@@ -471,15 +480,16 @@ def angle_from_mesh_ridge(x: np.ndarray, fs: float, t0: float, gearset: GearSet,
     if good.sum() < 0.6 * starts.size:
         return None
     centres = (starts + frame / 2) / fs
+    degree = ridge_degree(int(good.sum()), settings)
     for _ in range(2):                  # a frame on a neighbour of the pattern is an outlier
-        trend = np.polyval(np.polyfit(centres[good], scale[good], 1), centres)
+        trend = np.polyval(np.polyfit(centres[good], scale[good], degree), centres)
         good &= np.abs(np.where(good, scale, np.inf) - trend) * orders.max() <= 1.0 / 3.0
         if good.sum() < 0.6 * starts.size:
             return None
     line = int(np.argmax(strength[good].sum(axis=0)))
     order = float(orders[line])
     w = np.sqrt(strength[good, line] / strength[good, line].max())
-    coef = np.polyfit(centres[good], order * speed_hz * scale[good], 2, w=w)
+    coef = np.polyfit(centres[good], order * speed_hz * scale[good], degree, w=w)
     phase0 = 2 * np.pi * np.polyint(coef)                           # rad, polynomial in t
     z = x * np.exp(-1j * np.polyval(phase0, t))
     band = speed_hz / 6.0
@@ -492,7 +502,8 @@ def angle_from_mesh_ridge(x: np.ndarray, fs: float, t0: float, gearset: GearSet,
     keep = slice(edge, n - edge)
     psi = np.unwrap(np.angle(zb[keep]))
     amp = np.abs(zb[keep])
-    fit = np.polyfit(t[keep], psi, 3, w=amp / amp.max())
+    fit = np.polyfit(t[keep] / t[-1], psi, degree + 1, w=amp / amp.max())
+    fit = fit / (t[-1] ** np.arange(degree + 1, -1, -1))           # back to powers of t
     total_rev = np.polyadd(phase0, fit) / (2 * np.pi * order)      # angle, rev, in t
     speed_poly = np.polyder(total_rev)
     origin = float(np.polyval(total_rev, 0.0))

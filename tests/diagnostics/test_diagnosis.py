@@ -231,10 +231,29 @@ def test_coinciding_families_are_told_apart_by_the_planet_pass_windows(
     assert sources(sun) == ["sun"]
 
 
-def test_too_short_a_record_is_refused_with_the_length_needed() -> None:
-    """Sun (0.75) and planet (0.667) families 1/12 order apart need ~24 revolutions of Hann."""
-    rec = clean_record("paper", revolutions=8)
-    with pytest.raises(InsufficientDataError, match=r"needs \d+ .*s at"):
+def test_families_closer_than_the_record_resolves_coincide_in_it() -> None:
+    """Sun (0.75) and planet (0.667) families 1/12 order apart, closer than the 1/8 order bin of
+    8 revolutions: they coincide in this record, with the 24 revolutions of Hann that would
+    separate them said, and the planet-pass windows still put a planet run-out on its planet."""
+    rec = simulate_recording(scenario_from_dict({
+        **GEARSETS["paper"], "model": {"convention": "physical", "fm_form": "phase"},
+        "faults": [dict(fault("planet", 1))],
+        "sensor": {"sample_rate_hz": 12_000.0, "duration_s": 8 / CARRIER_HZ, "tachometer": True,
+                   "s_sun": 0.0, "s_ring": 1.0}}))
+    report = diagnose(rec, gear_context(rec)).report
+    assert any("sun and planet sideband families are 0.0833 orders apart" in w
+               and "24 (" in w for w in report.warnings)
+    assert any("coincide" in a and "in this record" in a for a in report.ambiguities)
+    assert sources(report) == ["planet"] and report.attributions[0].planet == 1
+    assert report.attributions[0].coincides_with == ("sun",)
+
+
+def test_a_record_that_resolves_no_family_from_the_grid_is_refused_with_the_length_needed(
+        ) -> None:
+    """In 2 revolutions (half-order bins) the sun's 0.25 and the planet's 0.333 orders from the
+    grid are both within a bin of its far stronger lines: nothing can be judged."""
+    rec = clean_record("paper", revolutions=2)
+    with pytest.raises(InsufficientDataError, match=r"healthy grid and planet .* needs 6 .*s at"):
         diagnose(rec, gear_context(rec))
 
 
