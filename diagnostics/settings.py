@@ -79,9 +79,10 @@ class DiagnosisSettings(BaseModel):
     #: Bins between two lines that must be told apart: the half width of the Hann window's main
     #: lobe (2 bins, Harris 1978), the window of the order spectrum.
     separation_bins: PositiveFloat = 2.0
-    #: Below this fraction of the revolutions needed for the separation the record is refused;
-    #: between it and 1 it is analysed with a warning (the fit of known orders still separates
-    #: lines somewhat closer than the window's main lobe).
+    #: A family closer to the healthy grid than this fraction of ``separation_bins`` bins is
+    #: not judged in the record (one where no family stands clear of the grid is refused);
+    #: between it and 1 of the revolutions needed the record is analysed with a warning (the fit
+    #: of known orders still separates lines somewhat closer than the window's main lobe).
     refuse_below: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
 
     # --- candidate lines and family evidence (diagnostics.attribution.families) -------------
@@ -116,7 +117,8 @@ class DiagnosisSettings(BaseModel):
     #: whole number of revolutions puts a whole order exactly on a bin).
     line_half_width_bins: PositiveFloat = 0.5
     #: Candidates of two members closer than this many resolution bins cannot be told apart by a
-    #: fit of this record: they are fitted as one shared line.
+    #: fit of this record: they are fitted as one shared line, and two members' families whose
+    #: fractional orders are this close coincide in the record (judged as Z_s = Z_p ones are).
     merge_bins: PositiveFloat = 1.0
     #: Each line is judged against the residual within this many orders of it (the local floor of
     #: a cell-averaging CFAR: phase-noise skirts make the floor of an order spectrum non-white).
