@@ -266,6 +266,11 @@ class DiagnosisSettings(BaseModel):
     #: Frames of the ridge per coefficient of its speed profile, at least (frames of 4
     #: revolutions, half overlapping: a degree-6 profile needs 21, 42 revolutions).
     ridge_frames_per_degree: PositiveInt = 3
+    #: The ridge's profile is raised from a quadratic only while the frames' highest expected
+    #: line stays farther than this RMS from it (orders): a frame's speed is read in steps of a
+    #: sixteenth of an order there (a quarter of a 4-revolution frame's bin), 0.018 RMS, so a
+    #: steady record keeps its quadratic and a drifting one gets the degree it needs.
+    ridge_residual_orders: PositiveFloat = 0.05
     #: A record refused for missing mesh lines, without a tachometer, is searched this far
     #: around the speed used for the speed at which they would be there (named in the message).
     speed_hint_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6

@@ -416,13 +416,30 @@ def _pattern_scan(power: np.ndarray, df: float, orders: np.ndarray, shares: np.n
     return float(scales[best]), snr[best]
 
 
-def ridge_degree(frames: int, settings: DiagnosisSettings = DEFAULT_SETTINGS) -> int:
-    """Degree of the polynomial speed profile fitted through ``frames`` frames of the ridge: up
-    to ``ridge_max_degree`` (a drift of a cycle or two within the record, as a slow
-    oscillation of the load), with at least ``ridge_frames_per_degree`` frames per coefficient
-    so that a frame's error does not become a wiggle of the profile."""
-    return int(max(2, min(settings.ridge_max_degree,
-                          frames // settings.ridge_frames_per_degree - 1)))
+def ridge_degree(centres: np.ndarray, top_orders: np.ndarray,
+                 settings: DiagnosisSettings = DEFAULT_SETTINGS) -> int:
+    """Degree of the polynomial speed profile through the ridge's frames: the lowest from 2 (a
+    steady run-up) whose fit leaves the frames' highest expected line within
+    ``ridge_residual_orders`` RMS of it, up to ``ridge_max_degree`` and with at least
+    ``ridge_frames_per_degree`` frames per coefficient. A drift of a cycle or two of a slow
+    oscillation needs more than a quadratic; a steady record keeps the quadratic, whose angle
+    puts no wiggle (sidebands a few hundredths of an order off the grid lines) into the record.
+
+    Parameters
+    ----------
+    centres : ndarray
+        The frames' centre times (s).
+    top_orders : ndarray
+        The highest expected line's order scaled by each frame's speed (orders).
+    """
+    top = min(settings.ridge_max_degree, centres.size // settings.ridge_frames_per_degree - 1)
+    degree = 2
+    while degree < top:
+        fit = np.polyval(np.polyfit(centres, top_orders, degree), centres)
+        if math.sqrt(float(np.mean((top_orders - fit) ** 2))) <= settings.ridge_residual_orders:
+            break
+        degree += 1
+    return degree
 
 
 def angle_from_mesh_ridge(x: np.ndarray, fs: float, t0: float, gearset: GearSet,
@@ -480,8 +497,9 @@ def angle_from_mesh_ridge(x: np.ndarray, fs: float, t0: float, gearset: GearSet,
     if good.sum() < 0.6 * starts.size:
         return None
     centres = (starts + frame / 2) / fs
-    degree = ridge_degree(int(good.sum()), settings)
+    degree = 2
     for _ in range(2):                  # a frame on a neighbour of the pattern is an outlier
+        degree = ridge_degree(centres[good], scale[good] * orders.max(), settings)
         trend = np.polyval(np.polyfit(centres[good], scale[good], degree), centres)
         good &= np.abs(np.where(good, scale, np.inf) - trend) * orders.max() <= 1.0 / 3.0
         if good.sum() < 0.6 * starts.size:

@@ -71,6 +71,7 @@ INVALID: dict[str, object] = {
     "speed_search_fraction": 0.5,               # beyond the 20 % a declaration can be off
     "ridge_max_degree": 0,                      # a profile of no coefficient
     "ridge_frames_per_degree": 0,               # no frame per coefficient
+    "ridge_residual_orders": 0.0,               # no frame is read exactly
     "speed_hint_fraction": 1.0,
     "baseline_speed_tolerance": 2.0,
 }
