@@ -79,9 +79,10 @@ class DiagnosisSettings(BaseModel):
     #: Bins between two lines that must be told apart: the half width of the Hann window's main
     #: lobe (2 bins, Harris 1978), the window of the order spectrum.
     separation_bins: PositiveFloat = 2.0
-    #: Below this fraction of the revolutions needed for the separation the record is refused;
-    #: between it and 1 it is analysed with a warning (the fit of known orders still separates
-    #: lines somewhat closer than the window's main lobe).
+    #: A family closer to the healthy grid than this fraction of ``separation_bins`` bins is
+    #: not judged in the record (one where no family stands clear of the grid is refused);
+    #: between it and 1 of the revolutions needed the record is analysed with a warning (the fit
+    #: of known orders still separates lines somewhat closer than the window's main lobe).
     refuse_below: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
 
     # --- candidate lines and family evidence (diagnostics.attribution.families) -------------
@@ -116,7 +117,8 @@ class DiagnosisSettings(BaseModel):
     #: whole number of revolutions puts a whole order exactly on a bin).
     line_half_width_bins: PositiveFloat = 0.5
     #: Candidates of two members closer than this many resolution bins cannot be told apart by a
-    #: fit of this record: they are fitted as one shared line.
+    #: fit of this record: they are fitted as one shared line, and two members' families whose
+    #: fractional orders are this close coincide in the record (judged as Z_s = Z_p ones are).
     merge_bins: PositiveFloat = 1.0
     #: Each line is judged against the residual within this many orders of it (the local floor of
     #: a cell-averaging CFAR: phase-noise skirts make the floor of an order spectrum non-white).
@@ -256,6 +258,19 @@ class DiagnosisSettings(BaseModel):
     #: Without a tachometer the declared speed is refined within this fraction (0 turns the
     #: refinement and the ridge tracking off): a nameplate or rounded speed is within 3 %.
     speed_search_fraction: Annotated[float, Field(ge=0.0, le=0.2)] = 0.03
+    #: Highest degree of the speed profile fitted through the mesh ridge's frames (and, plus one,
+    #: of the phase fitted along it): a drift of up to two cycles of a slow oscillation within
+    #: the record (a sine of 1 % at order 100 moves the line an order) needs more than the
+    #: quadratic of a steady run-up.
+    ridge_max_degree: PositiveInt = 6
+    #: Frames of the ridge per coefficient of its speed profile, at least (frames of 4
+    #: revolutions, half overlapping: a degree-6 profile needs 21, 42 revolutions).
+    ridge_frames_per_degree: PositiveInt = 3
+    #: The ridge's profile is raised from a quadratic only while the frames' highest expected
+    #: line stays farther than this RMS from it (orders): a frame's speed is read in steps of a
+    #: sixteenth of an order there (a quarter of a 4-revolution frame's bin), 0.018 RMS, so a
+    #: steady record keeps its quadratic and a drifting one gets the degree it needs.
+    ridge_residual_orders: PositiveFloat = 0.05
     #: A record refused for missing mesh lines, without a tachometer, is searched this far
     #: around the speed used for the speed at which they would be there (named in the message).
     speed_hint_fraction: Annotated[float, Field(gt=0.0, lt=1.0)] = 0.6
