@@ -3,6 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# Where `make run` listens: `make run PORT=8080 HOST=0.0.0.0` (passed to `sidebands serve`).
+HOST ?= 127.0.0.1
+PORT ?= 8000
 
 .PHONY: install run demo test test-container bench lint figures clean
 
@@ -14,9 +17,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[all]'
 	touch $(STAMP)
 
-# The HTTP service on 127.0.0.1:8000 with the bundled example (it prints the page and a curl line).
+# The HTTP service on $(HOST):$(PORT) with the bundled example (it prints the page and a curl line).
 run: install
-	$(VENV)/bin/sidebands serve --host 127.0.0.1 --port 8000
+	$(VENV)/bin/sidebands serve --host '$(HOST)' --port '$(PORT)'
 
 demo: install
 	$(VENV)/bin/sidebands demo
