@@ -18,6 +18,7 @@ from fastapi.staticfiles import StaticFiles
 
 from service.http import jobs
 from service.http.access_log import AccessLogMiddleware
+from service.http.docs_pages import mount_offline_docs
 from service.http.errors import install_error_handlers
 from service.http.pool import WorkerPool
 from service.http.routes import diagnoses, health, modes, page, simulations
@@ -79,7 +80,8 @@ def create_app(settings: ServiceSettings | None = None, *,
             shutil.rmtree(spool_root, ignore_errors=True)
 
     app = FastAPI(title="sidebands", version=package_version(), description=DESCRIPTION,
-                  lifespan=lifespan)
+                  lifespan=lifespan, docs_url=None, redoc_url=None)
+    mount_offline_docs(app)  # /docs and /redoc from the installation, not a CDN
     app.state.settings = settings
     for module in (health, diagnoses, simulations, modes, page):
         app.include_router(module.router)
