@@ -23,6 +23,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from diagnostics.errors import InputError
+from diagnostics.recordings.formats import format_extensions, format_titles
 
 PROGRESS_AFTER_S = 2.0
 #: Exit status after SIGTERM: 128 + the signal number, as a shell reports a terminated command.
@@ -32,7 +33,8 @@ EXIT_INTERRUPTED = 128 + signal.SIGINT
 #: How the command line gives each input an error may ask for (``InputError.supply``).
 FLAG_HINTS = {
     "gearset": "give --gearset FILE.toml with [gearset] and [operating]; a scenario works",
-    "baseline": "give --baseline HEALTHY.csv|.mcap, a healthy record of the same gearbox",
+    "baseline": f"give --baseline HEALTHY{format_extensions()}, a healthy record of the same "
+                "gearbox",
     "topic": "choose one with --topic",
     "axis": "choose one with --axis x|y|z",
     "duration": "from --duration, which overrides [sensor].duration_s",
@@ -127,9 +129,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagnose(args: argparse.Namespace) -> int:
-    _require_file(args.record, "a .csv, .mcap, .mat, .tdms, .wav or text recording")
+    _require_file(args.record, f"a recording ({format_titles()})")
     if args.baseline:
-        _require_file(args.baseline, "a healthy .csv or .mcap recording")
+        _require_file(args.baseline, f"a healthy recording ({format_titles()})")
     if args.gearset:
         _require_file(args.gearset, "a TOML with [gearset] and [operating]")
     from service import usecases
@@ -226,12 +228,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("diagnose", help=what, description=(
         f"{what.capitalize()}: which member (sun, ring, planet) has a run-out, with confidence "
         "and evidence. A held member is judged only against --baseline."))
-    p.add_argument("record", help="RECORD.csv|.mcap|.mat|.tdms|.wav|.txt (docs/recordings.md)")
+    p.add_argument("record", help=f"RECORD{format_extensions()}: {format_titles()} "
+                                  "(docs/recordings.md)")
     p.add_argument("--gearset", metavar="FILE.toml",
                    help="TOML with [gearset] and [operating] (a scenario works); default: the "
                         "scenario the record carries")
     p.add_argument("--baseline", metavar="HEALTHY",
-                   help="a healthy record of the same gearbox (.csv or .mcap)")
+                   help=f"a healthy record of the same gearbox ({format_titles()})")
     p.add_argument("--json", action="store_true", help="print the contract's report as JSON")
     p.add_argument("--plot", metavar="OUT.png",
                    help="write the annotated order spectrum (any format matplotlib writes)")

@@ -26,17 +26,23 @@ from typing import TYPE_CHECKING
 
 from diagnostics.lazy_exports import lazy_exports
 from diagnostics.recordings.atomic import atomic_files
-from diagnostics.recordings.file_io import read_recording, recording_to_bytes, write_recording
-from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, Target, sniff_format
 
 if TYPE_CHECKING:
     from diagnostics.recordings.csv_format import read_csv, side_file_path, write_csv
+    from diagnostics.recordings.file_io import read_recording, recording_to_bytes, write_recording
     from diagnostics.recordings.mcap_format import read_mcap, write_mcap
+    from diagnostics.recordings.recording import Recording
     from diagnostics.recordings.segments import RecordLength, read_segments, recording_length
 
-#: The format-specific functions, imported when first asked for (PEP 562).
+#: The format-specific functions, imported when first asked for (PEP 562); the record type and
+#: the readers too (they load numpy), so that the table of formats
+#: (:mod:`diagnostics.recordings.formats`) is read without them.
 _LAZY = {
+    "Recording": "diagnostics.recordings.recording",
+    "read_recording": "diagnostics.recordings.file_io",
+    "recording_to_bytes": "diagnostics.recordings.file_io",
+    "write_recording": "diagnostics.recordings.file_io",
     "read_csv": "diagnostics.recordings.csv_format",
     "write_csv": "diagnostics.recordings.csv_format",
     "side_file_path": "diagnostics.recordings.csv_format",

@@ -19,6 +19,7 @@ from typing import Any
 
 from diagnostics.errors import RecordingError
 from diagnostics.recordings._channels import ReadOptions
+from diagnostics.recordings.formats import format_titles
 from diagnostics.recordings.recording import Recording, is_contract_column
 from diagnostics.recordings.sources import (
     EXTENSIONS,
@@ -247,7 +248,8 @@ def _sniffed_format(source: Source, where: str) -> str:
     if fmt is not None:
         return fmt
     if not head:
-        raise RecordingError("the file is empty; expected a CSV or MCAP recording", where)
+        raise RecordingError(f"the file is empty; expected a recording ({format_titles()})",
+                             where)
     if looks_like_text(head):
         return "text"
     content = (f"it starts with neither the MCAP magic bytes ({MCAP_MAGIC!r}) nor a CSV header "

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import BinaryIO, TypeAlias
 
 from diagnostics.errors import RecordingError
+from diagnostics.recordings.formats import READ_FORMAT_TABLE
 
 #: A reader's input: a path, the file's bytes, or a binary file object.
 Source: TypeAlias = str | os.PathLike[str] | bytes | bytearray | memoryview | BinaryIO
@@ -27,11 +28,11 @@ Target: TypeAlias = str | os.PathLike[str] | BinaryIO
 #: The file formats written and read, by the extension of their paths.
 EXTENSIONS = {".csv": "csv", ".mcap": "mcap"}
 #: Every format read, by extension: the contract's and the acquisition formats (a ``.csv``
-#: whose header is not the contract's is read as delimited text, see ``file_io``).
-READ_EXTENSIONS = {**EXTENSIONS, ".mat": "mat", ".tdms": "tdms", ".wav": "wav", ".txt": "text",
-                   ".tsv": "text", ".dat": "text", ".asc": "text"}
+#: whose header is not the contract's is read as delimited text, see ``file_io``), from the
+#: one table of formats.
+READ_EXTENSIONS = {ext: f.name for f in READ_FORMAT_TABLE for ext in f.extensions}
 #: The formats a reader can be told to read.
-READ_FORMATS = ("csv", "mcap", "mat", "tdms", "wav", "text")
+READ_FORMATS = tuple(f.name for f in READ_FORMAT_TABLE)
 #: How each binary acquisition format starts: a MAT v5 header's text (MATLAB "MAT-File
 #: Format"), the v7.3 header's, the HDF5 signature (a v7.3 file without its header), the TDMS
 #: lead-in tag (NI, "TDMS File Format Internal Structure").

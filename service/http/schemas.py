@@ -13,6 +13,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
+from diagnostics.recordings.formats import format_titles
 from diagnostics.report import DiagnosisReport
 
 
@@ -95,9 +96,8 @@ def diagnosis_form_schema() -> dict[str, Any]:
         "additionalProperties": False,
         "properties": {
             "file": {"type": "string", "format": "binary",
-                     "description": "The recording: CSV or MCAP, or MATLAB .mat, TDMS, WAV "
-                                    "or delimited text (the format is read from the bytes, "
-                                    "not the content type)."},
+                     "description": f"The recording: {format_titles()} (the format is "
+                                    "read from the bytes, not the name or content type)."},
             "gearset": {"type": "string",
                         "description": "JSON object with the [gearset] and [operating] tables "
                                        "and, for facts the record lacks, [sensor] (e.g. "

@@ -10,6 +10,7 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 
 from diagnostics.errors import InputError
 from diagnostics.recordings import sniff_format
+from diagnostics.recordings.formats import format_signatures, format_titles
 from diagnostics.recordings.text_format import looks_like_numbers
 from service.http import jobs
 from service.http.dependencies import PoolDep, require_api_key
@@ -137,12 +138,11 @@ def _read_options(form: Form) -> dict[str, Any]:
 def _checked(upload: UploadedFile) -> str:
     """The spool path of an upload that has content in a format read (told by its bytes)."""
     if upload.size == 0:
-        raise FormError(422, f"{upload.label} is empty (0 bytes): send a CSV or MCAP "
-                             "recording (or MATLAB .mat, TDMS, WAV, delimited text)")
+        raise FormError(422, f"{upload.label} is empty (0 bytes): send a recording in one of "
+                             f"the formats read ({format_titles()})")
     if sniff_format(upload.head) is None and not looks_like_numbers(upload.head):
-        raise FormError(415, f"{upload.label} is neither MCAP (it does not start with the MCAP "
-                             "magic bytes) nor CSV (its first line is not a header starting "
-                             "with time_s), nor MATLAB .mat, TDMS or WAV (no such header), nor "
-                             "delimited text; send a recording as `sidebands simulate` writes "
-                             "it, an MCAP file with ROS 2 Imu messages, or one of those formats")
+        raise FormError(415, f"{upload.label} is in none of the formats read, told by their "
+                             f"first bytes: {format_signatures()}; send a recording as "
+                             "`sidebands simulate` writes it, an MCAP file with ROS 2 Imu "
+                             "messages, or a file in one of those formats")
     return str(upload.path)

@@ -1,11 +1,15 @@
 """``GET /``: the page a person uses (``service/http/static/index.html``, when present).
 
 The page itself (HTML, CSS, a small script; no build step) is written separately; until it
-exists ``GET /`` says where the API and its documentation are.
+exists ``GET /`` says where the API and its documentation are. The formats the page names and
+its file inputs accept are filled in from the one table of formats
+(:mod:`diagnostics.recordings.formats`): ``{{format_titles}}`` and ``{{accept}}`` in the HTML.
 """
 
 from __future__ import annotations
 
+import functools
+import html
 from pathlib import Path
 
 from fastapi import APIRouter
@@ -31,8 +35,19 @@ _PLACEHOLDER = """<!doctype html><html lang="en"><meta charset="utf-8"><title>si
 async def page() -> Response:
     """The page for a person: drop a recording, see its order spectrum and attribution."""
     if INDEX.is_file():
-        return FileResponse(INDEX, media_type="text/html")
+        return HTMLResponse(page_html())
     return HTMLResponse(_PLACEHOLDER)
+
+
+@functools.cache
+def page_html() -> str:
+    """``index.html`` with the formats read filled in (HTML-escaped)."""
+    from diagnostics.recordings.formats import accept_list, format_titles
+
+    text = INDEX.read_text(encoding="utf-8")
+    for key, value in (("format_titles", format_titles()), ("accept", accept_list())):
+        text = text.replace("{{" + key + "}}", html.escape(value))
+    return text
 
 
 @router.get(f"/examples/{EXAMPLE_NAME}", summary="The bundled example recording",

@@ -8,9 +8,11 @@
   // Member colours as diagnostics.plot (orange sun, green ring, red planet), dark enough for text.
   const COLOUR = { sun: "#b45300", ring: "#23772f", planet: "#c01f1f" };
   const SYMBOL = { sun: "s", ring: "r", planet: "p" };
+  // The formats read, in words: the service writes them into the page from its one table.
+  const FORMATS = document.body.dataset.formats || "a recording format the service reads";
   const STATUS_WORDS = {
     400: "malformed request", 401: "API key missing or wrong", 413: "upload too large",
-    415: "not a CSV or MCAP recording", 422: "content cannot be used", 500: "internal error",
+    415: `not a recording in a format read (${FORMATS})`, 422: "content cannot be used", 500: "internal error",
     503: "service busy or starting", 504: "took too long",
   };
   const MODULATION = { am: "AM (amplitude modulation)", fm: "FM (frequency modulation)",
@@ -117,7 +119,7 @@
     clearError();
     if (!recording) {
       showProblem("No recording chosen",
-        "Drop a CSV or MCAP file on the drop zone, choose one with Enter or Space on it, or press “Diagnose the bundled example”.");
+        `Drop a recording (${FORMATS}) on the drop zone, choose one with Enter or Space on it, or press “Diagnose the bundled example”.`);
       zone.focus();
       return;
     }

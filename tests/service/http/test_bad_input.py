@@ -15,6 +15,7 @@ import httpx
 import pytest
 
 from diagnostics.recordings.file_io import write_recording
+from diagnostics.recordings.formats import READ_FORMAT_TABLE
 from simulator.recording import simulate_recording
 from simulator.scenario import scenario_from_dict
 from tests.service.http.conftest import (
@@ -55,7 +56,8 @@ def detail(r: httpx.Response) -> str:
 def test_empty_file_is_refused_422(client: httpx.Client) -> None:
     r = post(client, b"", "empty.csv")
     assert r.status_code == 422
-    assert "'empty.csv' is empty" in detail(r) and "CSV or MCAP" in detail(r)
+    assert "'empty.csv' is empty" in detail(r)
+    assert all(f.title in detail(r) for f in READ_FORMAT_TABLE), detail(r)
 
 
 def test_text_file_is_refused_415(client: httpx.Client) -> None:
@@ -63,7 +65,7 @@ def test_text_file_is_refused_415(client: httpx.Client) -> None:
     or content type says."""
     r = client.post("/v1/diagnoses", files={"file": ("notes.csv", b"hello, world\n", "text/csv")})
     assert r.status_code == 415
-    assert "neither MCAP" in detail(r) and "time_s" in detail(r)
+    assert all(f"{f.title} ({f.told_by})" in detail(r) for f in READ_FORMAT_TABLE), detail(r)
 
 
 def test_truncated_mcap_is_refused_422(client: httpx.Client,
