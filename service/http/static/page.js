@@ -41,10 +41,25 @@
     zone.classList.add("chosen");
     $("drop-chosen").textContent = `Chosen: ${file.name} (${formatBytes(file.size)})`;
     // A CSV never carries its gear set; an MCAP written by `sidebands simulate` does.
-    const fromRecording = /\.mcap$/i.test(file.name);
+    const fromRecording = carriesGearset(file);
     $(fromRecording ? "gearset-from-recording" : "gearset-from-text").checked = true;
-    setStatus(`Recording chosen: ${file.name}; gear set ${fromRecording ? "from the recording" : "from the text"}.`);
+    $("gearset-confirm").checked = false; // a confirmation is of one recording's gear set
+    updateExampleNote();
+    setStatus(`Recording chosen: ${file.name}; gear set ${fromRecording ? "from the recording" : "from the text"}` +
+      (needsGearsetConfirmation() ? ", which is only the bundled example's: edit it or confirm it." : "."));
   }
+
+  function carriesGearset(file) { return /\.mcap$/i.test(file.name); }
+
+  // A recording without its gear set, diagnosed with the untouched example's, would be read with
+  // another gearbox's teeth and speed: the person edits the gear set or says it is the right one.
+  function needsGearsetConfirmation() {
+    return Boolean(recording) && !carriesGearset(recording) &&
+      document.querySelector('input[name="gearset-source"]:checked').value === "text" &&
+      $("gearset").value.trim() === defaultGearset.trim();
+  }
+
+  function updateExampleNote() { $("gearset-example-note").hidden = !needsGearsetConfirmation(); }
 
   function formatBytes(n) {
     if (n < 1024) return `${n} bytes`;
@@ -106,8 +121,14 @@
   $("reset-gearset").addEventListener("click", () => {
     $("gearset").value = defaultGearset;
     $("gearset-from-text").checked = true;
+    $("gearset-confirm").checked = false;
+    updateExampleNote();
     setStatus("Gear set restored to the bundled example's.");
   });
+  $("gearset").addEventListener("input", updateExampleNote);
+  for (const radio of document.querySelectorAll('input[name="gearset-source"]')) {
+    radio.addEventListener("change", updateExampleNote);
+  }
   $("gearset").addEventListener("keydown", (ev) => {
     if (ev.key === "Enter" && (ev.ctrlKey || ev.metaKey)) { ev.preventDefault(); submit(); }
   });
@@ -121,6 +142,14 @@
       showProblem("No recording chosen",
         `Drop a recording (${FORMATS}) on the drop zone, choose one with Enter or Space on it, or press “Diagnose the bundled example”.`);
       zone.focus();
+      return;
+    }
+    if (needsGearsetConfirmation() && !$("gearset-confirm").checked) {
+      updateExampleNote();
+      showProblem(`${recording.name} carries no gear set, and the one in the form is only the bundled example's`,
+        "Edit the gear set to the gearbox that was recorded, or tick “The gear set below is the recorded gearbox's”; " +
+        "nothing was sent.");
+      $("gearset-confirm").focus();
       return;
     }
     const form = new FormData();
@@ -215,6 +244,24 @@
         `${a.decided_by ? `; decided by the ${a.decided_by}` : ": split"})` : "")).join("; ");
   }
 
+  // What the report says of a member, for every place the page says it (legend, the family's
+  // row under the spectrum, the families table): from its attributions, `unjudged` and
+  // `judged_members`, the facts the verdict is made of. A family's `judgeable` says only whether
+  // its run-out moves lines off the healthy grid; a held member is judged against a baseline.
+  function memberStatus(report, member) {
+    const attributed = report.attributions.find((a) => a.source === member);
+    if (attributed) {
+      return { key: "faulty", words: `faulty, from ${METHOD[attributed.method] || attributed.method || "its sideband family"}` };
+    }
+    const unjudged = (report.unjudged || []).find((u) => u.member === member);
+    if (unjudged || !(report.judged_members || []).includes(member)) {
+      return { key: "unjudged", words: "not judgeable from this record" };
+    }
+    const family = (report.families || []).find((f) => f.member === member);
+    if (family && !family.judgeable) return { key: "healthy", words: "judged against the baseline: no change" };
+    return { key: "healthy", words: family && family.detection_rule ? "detected, not attributed" : "not detected" };
+  }
+
   function pct(x) { return `${+(100 * x).toFixed(1)} %`; }
   function sig(x, digits = 3) { return x == null ? "–" : Number(x).toPrecision(digits); }
   function fixed(x, digits) { return x == null ? "–" : Number(x).toFixed(digits); }
@@ -284,12 +331,15 @@
   }
 
   function familiesTable(report) {
+    const judged = (f) => memberStatus(report, f.member).key === "unjudged" ? "no"
+      : f.judgeable ? "yes" : "yes, against the baseline";
     const rows = (report.families || []).map((f) => row("td", [
       node("span", { class: `member m-${f.member}` }, f.member), fixed(f.order, 3),
-      f.judgeable ? "yes" : "no", String(f.lines_tested), String(f.lines_significant),
+      judged(f), String(f.lines_tested), String(f.lines_significant),
       fixed(f.strongest_snr_db, 1), sig(f.energy_ratio)], [0, 1, 0, 1, 1, 1, 1]));
+    for (const [i, f] of (report.families || []).entries()) rows[i].dataset.member = f.member;
     $("families").replaceChildren(rows.length ? node("table", {},
-      node("thead", {}, row("th", ["Member", "order H/c", "judgeable", "lines tested", "significant",
+      node("thead", {}, row("th", ["Member", "order H/c", "judged", "lines tested", "significant",
         "strongest SNR (dB)", "energy ratio"], [0, 1, 0, 1, 1, 1, 1])),
       node("tbody", {}, ...rows)) : node("p", { class: "none" }, "Not in this report."));
   }
@@ -453,9 +503,10 @@
         "data-detected": f.detected, stroke: COLOUR[f.member] }, svg);
       svgNode("text", { x: left - 8, y: y + 12, "text-anchor": "end", fill: COLOUR[f.member], stroke: "none",
         "font-weight": 600 }, g).textContent = f.member;
+      g.dataset.status = memberStatus(report, f.member).key;
       if (!f.lines.length) {
         svgNode("text", { x: left + 6, y: y + 13, fill: "#545e6d", stroke: "none", "font-size": 12 }, g).textContent =
-          `no ${f.member} line off the healthy grid in this band: not judgeable from this record alone`;
+          `no ${f.member} line off the healthy grid in this band: ${memberStatus(report, f.member).words}`;
         return;
       }
       for (const line of f.lines) {
@@ -510,7 +561,7 @@
     });
     hit.addEventListener("mouseleave", () => cursor.setAttribute("visibility", "hidden"));
 
-    legend(spec, labelled, omitted + callouts.length - labelled, compact);
+    legend(report, spec, labelled, omitted + callouts.length - labelled, compact);
     svg.dataset.drawn = "true";
   }
 
@@ -549,7 +600,7 @@
     return { placed: byOrder, compact };
   }
 
-  function legend(spec, labelled, omitted, compact) {
+  function legend(report, spec, labelled, omitted, compact) {
     const items = [
       node("li", {}, node("span", { class: "swatch trace" }),
         node("span", { class: "text" }, `order spectrum (${capital(spec.window || "hann")} window, ${spec.amplitude_kind || "peak"} amplitude)`)),
@@ -557,10 +608,10 @@
     ];
     for (const f of spec.families || []) {
       const sym = SYMBOL[f.member] || f.member[0];
-      const state = !f.judgeable ? "not judgeable from this record" : f.detected ? "detected" : "not detected";
-      items.push(node("li", { "data-member": f.member, class: `m-${f.member}` }, node("span", { class: "swatch" }),
+      const state = memberStatus(report, f.member);
+      items.push(node("li", { "data-member": f.member, "data-status": state.key, class: `m-${f.member}` }, node("span", { class: "swatch" }),
         node("span", { class: "text" }, `${f.member} family H_m ± n·H_${sym}/c + k (H_${sym}/c = ${fixed(f.order, 3)}): ` +
-          `${f.lines.length} lines, ${state}`)));
+          `${f.lines.length} lines, ${state.words}`)));
     }
     if (labelled + omitted) {
       items.push(node("li", {}, node("span", { class: "swatch dot" }), node("span", { class: "text" },
