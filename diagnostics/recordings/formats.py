@@ -41,7 +41,7 @@ READ_FORMAT_TABLE: tuple[ReadFormat, ...] = (
     ReadFormat("csv", "CSV", (".csv",), "a header row whose first cell is time_s", ("text/csv",)),
     ReadFormat("mcap", "MCAP", (".mcap",), "the MCAP magic bytes"),
     ReadFormat("mat", "MATLAB .mat (v5, v7.3)", (".mat",), "a MAT-file or HDF5 header"),
-    ReadFormat("tdms", "TDMS", (".tdms",), "the TDMS lead-in (TDSm)"),
+    ReadFormat("tdms", "TDMS", (".tdms",), "the TDMS lead-in TDSm"),
     ReadFormat("wav", "WAV", (".wav",), "a RIFF/WAVE header", ("audio/wav",)),
     ReadFormat("text", "delimited text", (".txt", ".tsv", ".dat", ".asc"),
                "first lines holding a row of delimited numbers", ("text/plain",)),
@@ -66,6 +66,6 @@ def accept_list() -> str:
 
 
 def format_signatures() -> str:
-    """Each format with what tells it: ``"CSV (a header row ...), MCAP (the MCAP magic bytes),
+    """Each format with what tells it: ``"CSV: a header row ...; MCAP: the MCAP magic bytes;
     ..."`` (for the messages about a file in none of them)."""
-    return ", ".join(f"{f.title} ({f.told_by})" for f in READ_FORMAT_TABLE)
+    return "; ".join(f"{f.title}: {f.told_by}" for f in READ_FORMAT_TABLE)

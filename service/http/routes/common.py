@@ -20,8 +20,8 @@ _WHY = {
     401: "Missing or wrong X-API-Key (only when SIDEBANDS_API_KEYS is set).",
     413: "Request body over SIDEBANDS_MAX_UPLOAD_MB; refused on its Content-Length before it is "
          "read, or as soon as a chunked body crosses the limit.",
-    415: f"The uploaded file is in none of the formats read, told by their first bytes: "
-         f"{format_signatures()}.",
+    415: f"The uploaded file is in none of the formats read, told by their first bytes "
+         f"({format_signatures()}).",
     422: "Unreadable or unusable content: the detail names the file, field, key or value and what "
          "would work (the command line's message).",
     500: "A bug; the detail carries the request id to report.",

@@ -80,7 +80,7 @@ def _job_arguments(form: Form, *, include_spectrum: bool) -> dict[str, Any]:
     Raises
     ------
     FormError
-        No ``file`` (422), an empty upload (422), one in neither format (415), a bad ``axis``.
+        No ``file`` (422), an empty upload (422), one in none of the formats read (415), a bad ``axis``.
     RouteInputError
         A ``gearset`` field that is neither JSON nor TOML tables.
     """
@@ -142,7 +142,7 @@ def _checked(upload: UploadedFile) -> str:
                              f"the formats read ({format_titles()})")
     if sniff_format(upload.head) is None and not looks_like_numbers(upload.head):
         raise FormError(415, f"{upload.label} is in none of the formats read, told by their "
-                             f"first bytes: {format_signatures()}; send a recording as "
+                             f"first bytes ({format_signatures()}); send a recording as "
                              "`sidebands simulate` writes it, an MCAP file with ROS 2 Imu "
                              "messages, or a file in one of those formats")
     return str(upload.path)

@@ -65,7 +65,7 @@ def test_text_file_is_refused_415(client: httpx.Client) -> None:
     or content type says."""
     r = client.post("/v1/diagnoses", files={"file": ("notes.csv", b"hello, world\n", "text/csv")})
     assert r.status_code == 415
-    assert all(f"{f.title} ({f.told_by})" in detail(r) for f in READ_FORMAT_TABLE), detail(r)
+    assert all(f"{f.title}: {f.told_by}" in detail(r) for f in READ_FORMAT_TABLE), detail(r)
 
 
 def test_truncated_mcap_is_refused_422(client: httpx.Client,

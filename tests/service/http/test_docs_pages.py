@@ -13,6 +13,7 @@ from urllib.parse import urljoin, urlsplit
 import httpx
 import pytest
 
+from service.http.docs_pages import CONTENT_SECURITY_POLICY
 from tests.service.http.conftest import Server
 
 
@@ -39,6 +40,7 @@ def test_documentation_pages_load_only_from_the_service(server: Server, path: st
     """Each URL the page names is relative or of the service itself, and answers 200."""
     page = httpx.get(f"{server.url}{path}", timeout=30)
     assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+    assert page.headers["content-security-policy"] == CONTENT_SECURITY_POLICY
     html = page.text
     urls = urls_of(html)
     assert len(urls) >= 2  # the script and the icon at least

@@ -29,7 +29,7 @@ def test_415_names_every_format_and_what_tells_it(server: Server) -> None:
                    files={"file": ("notes.bin", b"\x00\x01 not a recording", "text/csv")})
     assert r.status_code == 415
     detail = r.json()["detail"]
-    assert all(f"{f.title} ({f.told_by})" in detail for f in READ_FORMAT_TABLE), detail
+    assert all(f"{f.title}: {f.told_by}" in detail for f in READ_FORMAT_TABLE), detail
 
 
 def test_openapi_file_field_and_415_name_every_format(server: Server) -> None:

@@ -28,6 +28,7 @@ import pytest
 from scipy.io import savemat
 
 from diagnostics.recordings.file_io import read_recording
+from diagnostics.recordings.formats import READ_FORMAT_TABLE
 from tests.service.http.conftest import API_KEYS, REPO, SAMPLE_RATE_HZ, Recorded, Server
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -182,6 +183,12 @@ def test_spectrum_is_drawn_with_every_family_marked(diagnosed) -> None:
     assert trace.count("L") > 1000  # every bin of the band, not a thumbnail
     legend = diagnosed.inner_text("#legend")
     assert all(f"{m} family" in legend for m in ("sun", "ring", "planet"))
+    # Without a baseline the held ring is unjudged, in the legend as in the report's notes.
+    status = {m: diagnosed.get_attribute(f'#legend li[data-member="{m}"]', "data-status")
+              for m in ("sun", "ring", "planet")}
+    assert status == {"sun": "healthy", "ring": "unjudged", "planet": "faulty"}
+    assert "not judgeable" in diagnosed.inner_text('#legend li[data-member="ring"]')
+    assert "Cannot be judged: ring" in diagnosed.inner_text("#notes")
 
 
 def test_every_attributed_line_is_labelled_with_order_and_family(diagnosed) -> None:
@@ -264,13 +271,79 @@ def test_csv_with_the_gear_set_typed_in_is_diagnosed(page, recordings: dict[str,
     record = recordings["sun"]
     page.set_input_files("#file", str(record.csv))
     assert page.is_checked("#gearset-from-text")
+    assert page.is_visible("#gearset-example-note")  # the prefilled gear set is the example's
     page.fill("#gearset", json.dumps(record.gearset, indent=2))
+    assert page.is_hidden("#gearset-example-note")  # edited: nothing to confirm
     page.fill("#api-key", API_KEYS[0])
     page.click("#submit")
     wait_for_report(page)
     row = page.locator("#attribution-table tr.attribution").first
     assert row.get_attribute("data-source") == "sun"
     assert page.locator('#spectrum g.callout[data-member="sun"]').count() >= 4
+
+
+def test_csv_with_the_untouched_example_gear_set_is_not_sent_until_confirmed(
+        page, browser: Browser, recordings: dict[str, Recorded]) -> None:
+    """A CSV carries no gear set and the form's is the bundled example's: the page says it is
+    only an example, and sends nothing until the person confirms it (or edits it)."""
+    page.set_input_files("#file", str(recordings["sun"].csv))
+    note = page.locator("#gearset-example-note")
+    assert note.is_visible() and "only an example" in note.inner_text()
+    page.fill("#api-key", API_KEYS[0])
+    sent_before = sum("/v1/diagnoses" in url for url in browser.requests)
+    page.click("#submit")
+    error = page.locator("#error")
+    error.wait_for(state="visible")
+    assert "only the bundled example's" in error.inner_text() and "nothing was sent" in error.inner_text()
+    assert page.evaluate("document.activeElement.id") == "gearset-confirm"
+    page.wait_for_timeout(300)
+    assert sum("/v1/diagnoses" in url for url in browser.requests) == sent_before
+    # Restoring the example after a confirmation asks again; confirming sends it.
+    page.check("#gearset-confirm")
+    page.click("#reset-gearset")
+    assert not page.is_checked("#gearset-confirm") and note.is_visible()
+    page.check("#gearset-confirm")
+    with page.expect_response(lambda r: "/v1/diagnoses" in r.url and r.request.method == "POST",
+                              timeout=DIAGNOSIS_TIMEOUT_MS) as answered:
+        page.click("#submit")
+    assert answered.value.status in (200, 422)  # sent: the service judges the confirmed facts
+    page.wait_for_selector('#spectrum[data-drawn="true"], #error:not([hidden])')
+    assert "only the bundled example's" not in page.inner_text("#error")
+
+
+def test_legend_agrees_with_the_verdict_with_a_baseline(page, server: Server,
+                                                      recordings: dict[str, Recorded]) -> None:
+    """The held ring judged against its baseline: the verdict says 'Faulty: ring', and the
+    legend, the ring's row under the spectrum and the families table say the same member is
+    faulty (its family moves no line off the grid, yet it is judged); every member's legend
+    status is what the service's report says of it."""
+    ring, healthy = recordings["ring"].mcap, recordings["healthy"].mcap
+    page.set_input_files("#file", str(ring))
+    page.set_input_files("#baseline", str(healthy))
+    page.fill("#api-key", API_KEYS[0])
+    page.click("#submit")
+    wait_for_report(page)
+    assert page.inner_text("#verdict").startswith("Faulty: ring")
+    legend = page.locator('#legend li[data-member="ring"]')
+    assert legend.get_attribute("data-status") == "faulty"
+    assert "not judgeable" not in legend.inner_text() and "faulty" in legend.inner_text()
+    row = page.locator('#spectrum g.family[data-member="ring"]')
+    assert row.get_attribute("data-status") == "faulty"
+    assert "not judgeable" not in row.text_content()
+    judged = page.locator('#families tr[data-member="ring"] td').nth(2).inner_text()
+    assert judged == "yes, against the baseline"
+    report = httpx.post(f"{server.url}/v1/diagnoses", headers={"X-API-Key": API_KEYS[0]},
+                        timeout=120.0, files={"file": (ring.name, ring.read_bytes()),
+                                              "baseline": (healthy.name, healthy.read_bytes())}
+                        ).json()
+    attributed = {a["source"] for a in report["attributions"]}
+    unjudged = {u["member"] for u in report["unjudged"]}
+    for member in ("sun", "ring", "planet"):
+        expected = ("faulty" if member in attributed else
+                    "unjudged" if member in unjudged or member not in report["judged_members"]
+                    else "healthy")
+        status = page.get_attribute(f'#legend li[data-member="{member}"]', "data-status")
+        assert status == expected, (member, report["unjudged"], report["judged_members"])
 
 
 def test_baseline_file_judges_the_held_ring(page, recordings: dict[str, Recorded]) -> None:
@@ -331,13 +404,14 @@ def test_mat_file_with_its_channel_chosen_in_the_file_options(
 
 
 def test_text_file_shows_the_servers_message(page, server: Server, tmp_path: Path) -> None:
-    """A text file is neither MCAP nor CSV: the page shows the service's 415 and its detail,
+    """A text file is in none of the formats read: the page shows the service's 415 and its detail,
     word for word, and no result."""
     notes = tmp_path / "notes.txt"
     notes.write_text("gearbox inspection notes\nplanet 2 looked fine\n")
     expected = api_answer(server, notes)
     assert expected.status_code == 415
     page.set_input_files("#file", str(notes))
+    page.check("#gearset-confirm")  # a text file carries no gear set: the example's, confirmed
     page.fill("#api-key", API_KEYS[0])
     page.click("#submit")
     error = page.locator("#error")
@@ -345,6 +419,8 @@ def test_text_file_shows_the_servers_message(page, server: Server, tmp_path: Pat
     assert error.get_attribute("role") == "alert"
     text = error.inner_text()
     assert "415" in text and expected.json()["detail"] in text
+    heading = page.inner_text("#error .title")
+    assert all(f.title in heading for f in READ_FORMAT_TABLE), heading
     assert page.locator("#results").is_hidden()
 
 
@@ -358,6 +434,36 @@ def test_missing_api_key_shows_the_servers_message(page, server: Server) -> None
     error = page.locator("#error")
     error.wait_for(state="visible", timeout=DIAGNOSIS_TIMEOUT_MS)
     assert expected.json()["detail"] in error.inner_text()
+
+
+@pytest.mark.parametrize("path, drawn, operation", [
+    ("docs", ".swagger-ui .info .title", '.opblock-summary-path[data-path="/v1/diagnoses"]'),
+    ("redoc", "h1", '[data-item-id*="diagnos"]')])
+def test_api_documentation_is_drawn_offline(browser: Browser, server: Server, path: str,
+                                            drawn: str, operation: str) -> None:
+    """Swagger UI and ReDoc draw the service's API from the service's own files: this
+    Chromium reaches no other host, and every request that leaves it is to the service."""
+    page = browser.context.new_page()
+    requests: list[str] = []
+    errors: list[str] = []
+    blocked: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    page.on("requestfailed", lambda r: blocked.append(r.url) if r.failure == "csp" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        page.goto(f"{server.url}/{path}")
+        page.wait_for_selector(drawn, timeout=60_000)
+        assert "sidebands" in page.inner_text(drawn)
+        page.wait_for_selector(operation, state="attached", timeout=60_000)
+    finally:
+        page.close()
+    # ReDoc's bundle asks for its maker's logo from a CDN; the page's Content-Security-Policy
+    # stops that in the browser (nothing leaves it), and the page draws without it.
+    own = urlsplit(server.url).netloc
+    elsewhere = [url for url in requests if url.startswith("http") and urlsplit(url).netloc != own]
+    assert all(url in blocked for url in elsewhere), (elsewhere, blocked)
+    assert own in {urlsplit(url).netloc for url in requests}
+    assert errors == []
 
 
 def test_submitting_without_a_recording_says_what_to_do(page) -> None:
