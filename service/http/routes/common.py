@@ -10,6 +10,7 @@ from fastapi import Request
 from starlette.requests import ClientDisconnect
 
 from diagnostics.errors import InputError
+from diagnostics.recordings.formats import format_signatures
 from service.http.schemas import ErrorResponse
 from service.http.uploads import MAX_TEXT_FIELD_BYTES, BodyPace, FormError, body_chunks
 
@@ -22,8 +23,8 @@ _WHY = {
     413: "Request body over SIDEBANDS_MAX_UPLOAD_MB (refused on its Content-Length before it is "
          "read, or as soon as a chunked body crosses the limit), or work that needs more memory "
          "than a worker may use (SIDEBANDS_WORKER_MEMORY_MB; the worker is replaced).",
-    415: "The uploaded file is neither MCAP (by its magic bytes) nor CSV (a header row starting "
-         "with time_s).",
+    415: f"The uploaded file is in none of the formats read, told by their first bytes "
+         f"({format_signatures()}).",
     422: "Unreadable or unusable content: the detail names the file, field, key or value and what "
          "would work (the command line's message).",
     429: "This client (its address) already has SIDEBANDS_MAX_REQUESTS_PER_CLIENT requests in the "
