@@ -79,10 +79,11 @@ class DiagnosisSettings(BaseModel):
     #: Bins between two lines that must be told apart: the half width of the Hann window's main
     #: lobe (2 bins, Harris 1978), the window of the order spectrum.
     separation_bins: PositiveFloat = 2.0
-    #: A family closer to the healthy grid than this fraction of ``separation_bins`` bins is
-    #: not judged in the record (one where no family stands clear of the grid is refused);
-    #: between it and 1 of the revolutions needed the record is analysed with a warning (the fit
-    #: of known orders still separates lines somewhat closer than the window's main lobe).
+    #: Below this fraction of the revolutions the farthest judgeable family needs, the record is
+    #: refused (it judges nothing); between it and 1 the record is analysed with a warning (the
+    #: fit of known orders still separates lines somewhat closer than the window's main lobe).
+    #: A family closer to the healthy grid than ``separation_bins`` bins is not judged in the
+    #: record.
     refuse_below: Annotated[float, Field(gt=0.0, le=1.0)] = 0.5
 
     # --- candidate lines and family evidence (diagnostics.attribution.families) -------------

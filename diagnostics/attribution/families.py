@@ -209,14 +209,16 @@ class MemberOrders:
         (``1 / R`` orders) share their fitted columns (:func:`family_evidence`): no fit of this
         record tells them apart, so they coincide here as ``Z_s = Z_p`` families do everywhere
         (:mod:`diagnostics.attribution.verdicts`). A family closer to the healthy grid than
-        ``refuse_below * separation_bins`` bins (the grid's lines are far stronger than any
-        run-out's) is unresolved: not judged. Without a turning carrier there is no planet-pass
+        ``separation_bins`` bins, inside a grid line's main lobe, is unresolved: not judged (the
+        grid's lines are far stronger than any run-out's, so the residue of their fit there, from
+        a speed drift or an angle error or a window other than the one assumed, reads as a
+        family; a blind generator's healthy record at 1.1 bins gave a planet at 99 %). Without a turning carrier there is no planet-pass
         grid of fractional orders, and the orders are returned as they are.
         """
         if not self.rotating_carrier or revolutions <= 0:
             return self
         res = 1.0 / revolutions
-        grid_reach = settings.refuse_below * settings.separation_bins * res
+        grid_reach = settings.separation_bins * res
         unresolved = {m: self.grid_distance(m) for m in self.members if m not in self.held
                       and 1e-9 < self.grid_distance(m) < grid_reach}
         return replace(self, coincide_within=max(settings.merge_bins * res, 1e-9),
