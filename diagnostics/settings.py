@@ -227,6 +227,35 @@ class DiagnosisSettings(BaseModel):
     #: resolution check asks of the benchmark's gear sets. At least 2**16 (1.3 s at 51.2 kHz).
     max_segment_samples: Annotated[int, Field(ge=2**16)] = 2**23
 
+    # --- hostile input (diagnostics.recordings, diagnostics.bounded_parse) --------------------
+    #: A file may decode (inflate) to at most this many times its own size, or one segment of
+    #: float64 samples (``max_segment_samples`` x 8 bytes, 64 MiB) when that is more: sample
+    #: data compresses 1.5-4 times (zstd on sample text, zlib on doubles), so 16 leaves room
+    #: for quiet and quantised records, while a decompression bomb inflates 1000-30000 times.
+    #: Checked from the declared sizes before anything is inflated and while it is.
+    max_inflation_ratio: Annotated[float, Field(ge=1.0)] = 16.0
+    #: Largest uncompressed MCAP chunk: writers use 1-4 MiB (our writer 4 MiB, the ``mcap``
+    #: library 1 MiB), and the library holds a whole chunk's records as Python objects (a
+    #: 16 MiB chunk of the smallest messages is about 130 MB of them).
+    max_mcap_chunk_bytes: Annotated[int, Field(ge=2**20)] = 2**24
+    #: Most objects a file may declare where each costs the reader memory before a sample is
+    #: read: MCAP channels, schemas and metadata records, TDMS objects in one segment, HDF5
+    #: items at the root. An acquisition has tens of channels, a large test rig hundreds.
+    max_file_objects: PositiveInt = 4096
+    #: Most object listings of a TDMS file, all segments together (a segment lists the objects
+    #: it changes; npTDMS keeps about 2 kB per listing): 10 min of DAQmx logging at 10 writes
+    #: per second relisting 8 channels is 48 000.
+    max_object_listings: PositiveInt = 2**18
+    #: Largest MCAP metadata, schema or channel record, bytes: the scenario JSON is a few kB,
+    #: a ROS 2 message definition tens of kB.
+    max_metadata_bytes: Annotated[int, Field(ge=2**16)] = 2**20
+    #: Deepest nesting of brackets in JSON and TOML text (form fields, bodies, MCAP metadata):
+    #: a scenario nests 3 deep; Python's parsers recurse once per level.
+    max_nesting_depth: Annotated[int, Field(ge=8)] = 64
+    #: Longest run of digits in a number of JSON or TOML text: float64 holds 17 significant
+    #: digits, and Python refuses integers of more than 4300 (int_max_str_digits).
+    max_number_digits: Annotated[int, Field(ge=20, le=4300)] = 100
+
     # --- facts checked against the record (diagnostics.diagnosis, diagnostics.orders.mesh_lines)
     #: A tachometer's speed within this fraction of the declared one agrees with it (speed
     #: drift and a rounded declaration)...

@@ -13,6 +13,9 @@ column appears to HDF5 as shape ``(1, N)``.
 
 from __future__ import annotations
 
+import contextlib
+import struct
+import zlib
 from collections.abc import Iterator
 from typing import Any
 
@@ -29,9 +32,17 @@ from diagnostics.recordings._channels import (
     library_error,
     quoted,
 )
+from diagnostics.recordings._limits import (
+    check_count,
+    decoded_bound,
+    inflated_size,
+    source_size,
+    too_large,
+)
 from diagnostics.recordings._pieces import sliced
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, describe, head_of, is_path
+from diagnostics.settings import DEFAULT_SETTINGS
 
 #: The start of a MAT v5 file's 116-byte text header (MATLAB, "MAT-File Format", 2021).
 MAT5_TEXT = b"MATLAB 5.0 MAT-file"
@@ -81,6 +92,7 @@ def read_mat(source: Source, *, name: str | None = None,
 def _read_v5(fh: Any, where: str, label: str | None, options: ReadOptions) -> Recording:
     import scipy.io
 
+    _check_v5_inflation(fh, where)
     try:
         listed = scipy.io.whosmat(fh)
         if hasattr(fh, "seek"):
@@ -106,8 +118,9 @@ def _read_v73(fh: Any, where: str, label: str | None, options: ReadOptions) -> R
 
     try:
         with h5py.File(fh, "r") as f:
-            vectors, rates = _v73_variables(f)
+            vectors, rates = _v73_variables(f, where, source_size(fh))
             chosen = _chosen_names(vectors, options, where)
+            _check_chunks(f, chosen, where)
             data = {n: np.asarray(f[n][()]) for n in chosen + rates[:1]}
     except RecordingError:
         raise
@@ -118,10 +131,74 @@ def _read_v73(fh: Any, where: str, label: str | None, options: ReadOptions) -> R
     return build(where, "mat", rate, channels, options, what="variable", label=label)
 
 
-def _v73_variables(f: Any) -> tuple[dict[str, int], list[str]]:
-    """The candidate vectors (name -> length) and rate scalars of an open v7.3 file."""
+def _check_v5_inflation(fh: Any, where: str) -> None:
+    """Refuse a v5 file whose compressed elements inflate to more than the bound, before
+    scipy inflates any of them (:mod:`diagnostics.recordings._limits`).
+
+    scipy inflates a ``miCOMPRESSED`` element whole when it loads the variable, whatever its
+    size: a 1 MB file can hold 1 GB of zeros. The top-level elements are walked by their tags
+    (MATLAB "MAT-File Format": 128-byte header, then ``(type, bytes)`` tags in the header's
+    byte order) and each compressed one is inflated in blocks, counting, until all of them
+    together pass :func:`~diagnostics.recordings._limits.decoded_bound` of the file's size.
+    """
+    size = source_size(fh)
+    bound = decoded_bound(size)
+    with _binary(fh) as stream:
+        stream.seek(0)
+        header = stream.read(128)
+        order = "<" if header[126:128] == b"IM" else ">"
+        pos, total = 128, 0
+        while pos + 8 <= size:
+            stream.seek(pos)
+            mdtype, nbytes = struct.unpack(order + "II", stream.read(8))
+            if mdtype >> 16:  # the small data element format: 4 bytes of data in the tag
+                pos += 8
+                continue
+            if mdtype == _MI_COMPRESSED:
+                try:
+                    total += inflated_size("zlib", stream.read(nbytes), bound - total)
+                except zlib.error:
+                    return  # damaged: scipy's own message names it
+                if total > bound:
+                    raise too_large(f"the compressed variables up to byte {pos + 8 + nbytes}",
+                                    f"more than {bound}", bound, size, where)
+                pos += 8 + nbytes
+            else:
+                pos += 8 + nbytes + (-nbytes % 8)  # other elements are padded to 8 bytes
+
+
+#: MATLAB v5 data type of a zlib-compressed element ("MAT-File Format", table 1-1).
+_MI_COMPRESSED = 15
+
+
+@contextlib.contextmanager
+def _binary(fh: Any) -> Iterator[Any]:
+    """A path opened for reading, or the file object itself (its position restored)."""
+    if is_path(fh):
+        with open(fh, "rb") as stream:
+            yield stream
+        return
+    here = fh.tell()
+    try:
+        yield fh
+    finally:
+        fh.seek(here)
+
+
+def _v73_variables(f: Any, where: str, file_size: int) -> tuple[dict[str, int], list[str]]:
+    """The candidate vectors (name -> length) and rate scalars of an open v7.3 file.
+
+    Raises
+    ------
+    RecordingError
+        More than ``max_file_objects`` items at the root, or a numeric dataset that declares
+        more bytes than the file may decode to (HDF5 returns fill values for chunks never
+        written: an 8 MB file can declare 1e10 samples).
+    """
     import h5py
 
+    check_count(len(f), DEFAULT_SETTINGS.max_file_objects, "variables", where)
+    bound = decoded_bound(file_size)
     vectors: dict[str, int] = {}
     rates: list[str] = []
     for key, item in f.items():
@@ -130,6 +207,10 @@ def _v73_variables(f: Any) -> tuple[dict[str, int], list[str]]:
         if not isinstance(item, h5py.Dataset) or cls not in _NUMERIC:
             continue
         shape = item.shape
+        declared = int(np.prod(shape, dtype=object)) * item.dtype.itemsize
+        if declared > bound:
+            raise too_large(f"variable {quoted(key)} (shape {shape})", declared, bound,
+                            file_size, where)
         if len(shape) == 2 and min(shape) == 1 and max(shape) >= 2:
             vectors[key] = int(np.prod(shape))
         elif int(np.prod(shape)) == 1 and key.lower() in RATE_NAMES:
@@ -162,8 +243,8 @@ def iter_mat_segments(source: Source, max_samples: int, *, name: str | None = No
         raise library_error(exc, where, "MATLAB v7.3 (HDF5)") from None
     with f:
         try:
-            vectors, rates = _v73_variables(f)
-            _chosen_names(vectors, options, where)  # its errors before the rate's, as read_mat
+            vectors, rates = _v73_variables(f, where, source_size(source))
+            _check_chunks(f, _chosen_names(vectors, options, where), where)  # as read_mat
             data = {n: np.asarray(f[n][()]) for n in rates[:1]}
         except RecordingError:
             raise
@@ -182,6 +263,30 @@ def iter_mat_segments(source: Source, max_samples: int, *, name: str | None = No
 
         yield from build_pieces(where, "mat", rate, vectors, load, options, max_samples,
                                 what="variable", length_only=length_only)
+
+
+def _check_chunks(f: Any, names: list[str], where: str) -> None:
+    """Refuse a deflate-compressed chunk of the chosen datasets that inflates to more than its
+    chunk's size, before HDF5 inflates it (its deflate filter grows its buffer until the
+    stream ends). Each stored chunk is read raw and inflated in blocks, counting."""
+    for name in names:
+        dataset = f[name]
+        if dataset.chunks is None or dataset.compression != "gzip":
+            continue
+        chunk_bytes = int(np.prod(dataset.chunks)) * dataset.dtype.itemsize
+        for i in range(dataset.id.get_num_chunks()):
+            info = dataset.id.get_chunk_info(i)
+            if info.filter_mask:
+                continue  # a filter was skipped for this chunk: stored as it is
+            _, raw = dataset.id.read_direct_chunk(info.chunk_offset)
+            try:
+                real = inflated_size("zlib", raw, chunk_bytes)
+            except zlib.error:
+                return  # damaged: HDF5's own message names it
+            if real > chunk_bytes:
+                raise RecordingError(f"variable {quoted(name)}: the chunk at {info.chunk_offset} "
+                                     f"inflates to more than its {chunk_bytes} bytes; the file "
+                                     "is corrupt or a decompression bomb", where)
 
 
 def _chosen_names(vectors: dict[str, int], options: ReadOptions, where: str) -> list[str]:

@@ -64,6 +64,7 @@ import io
 import json
 import math
 import re
+import struct
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -74,9 +75,11 @@ import zstandard
 from mcap.reader import make_reader
 from mcap.records import Channel, Schema
 
-from diagnostics.errors import RecordingError
+from diagnostics.bounded_parse import loads_json
+from diagnostics.errors import InputError, RecordingError
 from diagnostics.recordings._channels import LISTED, QUOTE_CHARS, quoted
 from diagnostics.recordings._decimal_text import format_batch_messages, parse_batch_message
+from diagnostics.recordings._limits import check_count, decoded_bound, inflated_size, too_large
 from diagnostics.recordings._mcap_writer import Compress, McapWriter
 from diagnostics.recordings._pieces import PieceCutter, sliced
 from diagnostics.recordings.atomic import atomic_files
@@ -99,6 +102,7 @@ from diagnostics.recordings.sources import (
     is_bytes,
     is_path,
 )
+from diagnostics.settings import DEFAULT_SETTINGS
 
 #: Samples per message, in seconds of record (contract: "about 0.1 s per message").
 BATCH_S = 0.1
@@ -429,6 +433,7 @@ def _mcap_stream(source: Source, axis: str | None, where: str) -> Iterator[Binar
     try:
         with _opened(source, where) as fh:
             _check_magic(fh, where)
+            _check_records(fh, where)
             yield fh
     except OSError as exc:
         raise io_error(exc, where, "read") from None
@@ -473,6 +478,106 @@ def _check_magic(fh: BinaryIO, where: str) -> None:
                              "bytes (the writer did not finish, or the file was cut short)",
                              where)
     fh.seek(0)
+
+
+_OP_SCHEMA, _OP_CHANNEL, _OP_CHUNK, _OP_METADATA, _OP_FOOTER = 0x03, 0x04, 0x06, 0x0C, 0x02
+#: Bytes of a chunk record before its compression name: start and end time, uncompressed size
+#: and CRC (MCAP specification, "Chunk").
+_CHUNK_HEAD = struct.Struct("<QQQI")
+
+
+def _check_records(fh: BinaryIO, where: str) -> None:
+    """Walk the file's top-level records and refuse what would cost more than the bounds
+    before the ``mcap`` library reads any of it (:mod:`diagnostics.recordings._limits`).
+
+    * Every chunk: its declared uncompressed size at most ``max_mcap_chunk_bytes``, all of
+      them together at most :func:`~diagnostics.recordings._limits.decoded_bound` of the
+      file's size, and the chunk inflated in blocks (never whole) to exactly that size: the
+      library then inflates it once more, now known to be small (zstd is given the declared
+      size as its output bound; lz4 has none, hence the measuring).
+    * Schema, channel and metadata records: each at most ``max_metadata_bytes``, at most
+      ``max_file_objects`` of each kind (distinct ids; the summary repeats them).
+
+    Records are found by their lengths (opcode, u64 length), so the walk reads only the
+    records' heads and the chunks; it stops at the footer.
+    """
+    settings = DEFAULT_SETTINGS
+    fh.seek(0, io.SEEK_END)
+    size = fh.tell()
+    bound = decoded_bound(size)
+    pos, inflated = len(MCAP_MAGIC), 0
+    ids: dict[int, set[int]] = {_OP_SCHEMA: set(), _OP_CHANNEL: set()}
+    metadata = 0
+    while pos + 9 <= size:
+        fh.seek(pos)
+        opcode, length = struct.unpack("<BQ", fh.read(9))
+        body = pos + 9
+        if length > size - body:
+            raise RecordingError(f"the MCAP file is corrupt or truncated: a record at byte {pos} "
+                                 f"declares {length} bytes, past the end of the file", where)
+        if opcode == _OP_CHUNK:
+            inflated += _check_chunk(fh, body, length, pos, size, bound - inflated, where)
+        elif opcode in (_OP_SCHEMA, _OP_CHANNEL, _OP_METADATA):
+            kind = {_OP_SCHEMA: "schema", _OP_CHANNEL: "channel", _OP_METADATA: "metadata"}[opcode]
+            if length > settings.max_metadata_bytes:
+                raise RecordingError(f"a {kind} record at byte {pos} is {length} bytes, more than "
+                                     f"this reader takes ({settings.max_metadata_bytes}); a "
+                                     "recording's are a few kB", where)
+            if opcode == _OP_METADATA:
+                metadata += 1
+                check_count(metadata, settings.max_file_objects, "metadata records", where)
+            elif length >= 2:
+                seen = ids[opcode]
+                seen.add(struct.unpack("<H", fh.read(2))[0])
+                check_count(len(seen), settings.max_file_objects, f"{kind}s", where)
+        elif opcode == _OP_FOOTER:
+            break
+        pos = body + length
+    fh.seek(0)
+
+
+def _check_chunk(fh: BinaryIO, body: int, length: int, pos: int, size: int, room: int,
+                 where: str) -> int:
+    """One chunk record's checks (:func:`_check_records`); its uncompressed size."""
+    head = fh.read(min(length, _CHUNK_HEAD.size + 4))
+    if len(head) < _CHUNK_HEAD.size + 4:
+        raise RecordingError(f"the MCAP file is corrupt or truncated: the chunk at byte {pos} "
+                             "is too short for its header", where)
+    declared = _CHUNK_HEAD.unpack_from(head)[2]
+    name_length = struct.unpack_from("<I", head, _CHUNK_HEAD.size)[0]
+    limit = DEFAULT_SETTINGS.max_mcap_chunk_bytes
+    what = f"the chunk at byte {pos}"
+    if declared > limit:
+        raise RecordingError(f"{what} declares {declared} bytes uncompressed, more than this "
+                             f"reader inflates in one chunk ({limit}; writers use 1-4 MiB): the "
+                             "file is corrupt or a decompression bomb", where)
+    if declared > room:
+        raise too_large("the file's chunks together", "more than " + str(declared),
+                        decoded_bound(size), size, where)
+    if name_length > 64 or _CHUNK_HEAD.size + 4 + name_length + 8 > length:
+        raise RecordingError(f"the MCAP file is corrupt: {what} has a compression name of "
+                             f"{name_length} bytes", where)
+    compression = fh.read(name_length).decode("utf-8", "replace")
+    records_length = struct.unpack("<Q", fh.read(8))[0]
+    if records_length > length - (_CHUNK_HEAD.size + 4 + name_length + 8):
+        raise RecordingError(f"the MCAP file is corrupt: {what} declares {records_length} "
+                             "bytes of records, more than the chunk holds", where)
+    if compression not in ("", "zstd", "lz4"):
+        return declared  # the library refuses what it cannot inflate
+    if compression == "":
+        real = records_length
+    else:
+        try:
+            real = inflated_size(compression, fh.read(records_length), declared)
+        except Exception as exc:  # noqa: BLE001 - zstd and lz4 raise their own types on damage
+            raise _corrupt(exc, where) from exc
+    if real > declared:
+        raise RecordingError(f"{what} inflates to more than the {declared} bytes it declares; "
+                             "the file is corrupt or a decompression bomb", where)
+    if real < declared:
+        raise RecordingError(f"the MCAP file is corrupt: {what} inflates to {real} bytes, "
+                             f"not the {declared} it declares", where)
+    return declared
 
 
 def _corrupt(exc: BaseException, where: str) -> RecordingError:
@@ -596,10 +701,10 @@ def _metadata_json(metadata: dict[str, str], key: str, where: str) -> dict[str, 
     if key not in metadata:
         return None
     try:
-        value = json.loads(metadata[key])
-    except ValueError as exc:
-        raise RecordingError(f"metadata record 'scenario', key {key!r}, is not valid JSON "
-                             f"({exc})", where) from None
+        value = loads_json(metadata[key], None)  # depth and digits bounded before parsing
+    except InputError as exc:
+        raise RecordingError(f"metadata record 'scenario', key {key!r}, is not usable JSON "
+                             f"({exc.reason})", where) from None
     if value is not None and not isinstance(value, dict):
         raise RecordingError(f"metadata record 'scenario', key {key!r}, must hold a JSON "
                              "object or null", where)
@@ -721,9 +826,9 @@ class _Sink:
 def _decode_json(data: bytes, place: str, where: str) -> tuple[int, int, float, np.ndarray]:
     """The slow, general path: ``json.loads`` and a structural check."""
     try:
-        msg = json.loads(data)
-    except ValueError as exc:
-        raise RecordingError(f"{place} is not valid JSON ({exc})", where) from None
+        msg = loads_json(data, None)  # depth and digits bounded before parsing
+    except InputError as exc:
+        raise RecordingError(f"{place} is not usable JSON ({exc.reason})", where) from None
     stamp = msg.get("timestamp") if isinstance(msg, dict) else None
     ok = (isinstance(stamp, dict) and isinstance(stamp.get("sec"), int)
           and isinstance(stamp.get("nsec"), int) and stamp["sec"] >= 0
@@ -1089,6 +1194,7 @@ def mcap_length(source: Source, *, name: str | None = None, topic: str | None = 
     try:
         with _opened(source, where) as fh:
             _check_magic(fh, where)
+            _check_records(fh, where)
             reader = _call(lambda: make_reader(fh), where)
             summary = _call(reader.get_summary, where)
             if summary is None or summary.statistics is None or not summary.chunk_indexes:

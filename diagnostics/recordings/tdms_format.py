@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import struct
 import threading
 from collections.abc import Iterator
 from typing import Any
@@ -27,9 +28,11 @@ from diagnostics.recordings._channels import (
     library_error,
     quoted,
 )
+from diagnostics.recordings._limits import check_count, source_size
 from diagnostics.recordings._pieces import sliced
 from diagnostics.recordings.recording import Recording
 from diagnostics.recordings.sources import Source, describe, head_of, is_path
+from diagnostics.settings import DEFAULT_SETTINGS
 
 #: The lead-in tag every TDMS segment starts with (NI, "TDMS File Format Internal Structure").
 TDMS_MAGIC = b"TDSm"
@@ -61,6 +64,7 @@ def read_tdms(source: Source, *, name: str | None = None,
     fh = as_file(source, where)
     head = head_of(fh, where)
     _check_magic(head, where)
+    _check_segments(fh, where)
     try:
         with _library_warnings() as warned:
             tdms = TdmsFile.read(fh)
@@ -85,6 +89,51 @@ def _check_magic(head: bytes, where: str) -> None:
     if not head.startswith(TDMS_MAGIC):
         raise RecordingError(f"not a TDMS file: it starts with {quoted(head[:8])}, not "
                              f"{TDMS_MAGIC!r}", where)
+
+
+#: A segment's lead-in: tag, table-of-contents mask, version, next segment offset, raw data
+#: offset (NI, "TDMS File Format Internal Structure"; always little-endian).
+_LEAD_IN = struct.Struct("<4sIIQQ")
+_TOC_METADATA, _TOC_BIG_ENDIAN = 1 << 1, 1 << 6
+
+
+def _check_segments(source: Any, where: str) -> None:
+    """Refuse a file that lists more objects than npTDMS should be asked to index, before it
+    reads any metadata (it keeps about 2 kB per object listing: 1.5 M channels without data
+    took 50 s and 3.7 GB).
+
+    The segments are walked by their lead-ins (28 bytes each) and each metadata's object count
+    (the 4 bytes after the lead-in) is read: at most ``max_file_objects`` per segment, and
+    segments and listings together at most ``max_object_listings``. A damaged lead-in ends the
+    walk; npTDMS names the damage.
+    """
+    settings = DEFAULT_SETTINGS
+    size = source_size(source)
+    with (open(source, "rb") if is_path(source) else contextlib.nullcontext(source)) as fh:
+        here = None if is_path(source) else fh.tell()
+        pos, segments, listings = 0, 0, 0
+        try:
+            while pos + _LEAD_IN.size <= size:
+                fh.seek(pos)
+                tag, toc, _, next_offset, _ = _LEAD_IN.unpack(fh.read(_LEAD_IN.size))
+                if tag != TDMS_MAGIC:
+                    break
+                segments += 1
+                check_count(segments, settings.max_object_listings, "segments", where)
+                if toc & _TOC_METADATA and pos + _LEAD_IN.size + 4 <= size:
+                    order = ">" if toc & _TOC_BIG_ENDIAN else "<"
+                    (objects,) = struct.unpack(order + "I", fh.read(4))
+                    check_count(objects, settings.max_file_objects,
+                                f"objects in segment {segments}", where)
+                    listings += objects
+                    check_count(listings, settings.max_object_listings,
+                                "object listings (all segments)", where)
+                if next_offset == 0xFFFFFFFFFFFFFFFF:
+                    break  # the last segment, never finished by its writer
+                pos += _LEAD_IN.size + next_offset
+        finally:
+            if here is not None:
+                fh.seek(here)
 
 
 def _refuse_truncated(warned: list[str], where: str) -> None:
@@ -129,6 +178,7 @@ def iter_tdms_segments(source: Source, max_samples: int, *, name: str | None = N
         return
     head = head_of(source, where)
     _check_magic(head, where)
+    _check_segments(source, where)
     try:
         with _library_warnings() as warned:
             tdms = TdmsFile.open(source)

@@ -31,6 +31,8 @@ from starlette.exceptions import HTTPException
 from starlette.requests import ClientDisconnect, Request
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.http.multipart_limits import check_boundary
+
 #: Bytes of each uploaded file kept in memory to sniff its format.
 SNIFF_BYTES = 4096
 #: Largest text form field (a gear set is a few hundred bytes; a whole scenario a few kB).
@@ -233,6 +235,7 @@ async def read_form(request: Request, directory: Path, *, file_fields: tuple[str
     boundary = params.get(b"boundary")
     if not boundary:
         raise FormError(400, "the multipart/form-data Content-Type has no boundary parameter")
+    check_boundary(boundary)
     allowed = file_fields + text_fields
     form = Form()
     state = _PartState()

@@ -60,6 +60,13 @@ INVALID: dict[str, object] = {
     "baseline_snr_cap_db": 0.0,
     "baseline_gain_note": 1.0,                  # a fraction
     "max_segment_samples": 1000,
+    "max_inflation_ratio": 0.5,                 # a file may always decode to itself
+    "max_mcap_chunk_bytes": 1000,
+    "max_file_objects": 0,
+    "max_object_listings": 0,
+    "max_metadata_bytes": 100,
+    "max_nesting_depth": 2,                     # a scenario nests 3 deep
+    "max_number_digits": 5000,                  # beyond Python's int_max_str_digits
     "speed_note_tolerance": 1.5,                # a fraction
     "tachometer_speed_tolerance": -0.1,
     "mesh_line_db": float("nan"),

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
-import tomllib
 from typing import Any
 
 from fastapi import Request
 from starlette.requests import ClientDisconnect
 
+from diagnostics.bounded_parse import loads_json, loads_toml
 from diagnostics.errors import InputError
 from service.http.schemas import ErrorResponse
 from service.http.uploads import MAX_TEXT_FIELD_BYTES, FormError, body_chunks
@@ -52,17 +51,16 @@ def parse_tables(text: str, where: str) -> dict[str, Any]:
     """
     stripped = text.strip()
     if stripped.startswith("{"):
-        try:
-            data = json.loads(stripped)
-        except json.JSONDecodeError as exc:
-            raise InputError(f"not valid JSON: {exc}", where) from None
+        data = loads_json(stripped, where)  # depth and digits bounded before parsing
     else:
         try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
+            data = loads_toml(text, where)
+        except InputError as exc:
+            if not exc.reason.startswith("not valid TOML"):
+                raise  # too deep, too many digits: the bound's own message
             raise InputError("neither a JSON object nor TOML tables "
-                             f"(TOML says: {exc}); send JSON such as "
-                             '{"gearset": {...}, "operating": {...}}', where) from None
+                             f"(TOML says: {exc.reason[len('not valid TOML: '):]}); send JSON "
+                             'such as {"gearset": {...}, "operating": {...}}', where) from None
     if not isinstance(data, dict):
         raise InputError(f"a JSON object of tables is needed, not {type(data).__name__}", where)
     return data
