@@ -225,7 +225,8 @@ def iter_mat_segments(source: Source, max_samples: int, *, name: str | None = No
 
     A v7.3 file given by path is read a piece at a time (``h5py`` dataset slices: HDF5 reads
     only the chunks a slice touches). A v5 file is read whole by :func:`scipy.io.loadmat`,
-    which cannot read part of a variable, and then cut: its memory bound is the file's size.
+    which cannot read part of a variable, and then cut: its memory bound is the file's size,
+    or for compressed variables the decoded bound (:mod:`diagnostics.recordings._limits`).
     Bytes and file objects are read whole too. With ``length_only`` the one item (v7.3
     path) is (samples, rate) of the chosen variables, from the file's metadata.
     """

@@ -12,7 +12,8 @@ same messages; a fault is raised when the iteration reaches it, after the pieces
 
 Memory, per format (docs/recordings.md, "Long records"): CSV, MCAP, text, WAV, MAT v7.3 and
 TDMS files given by path are read in bounded blocks, so a reader holds about one piece plus a
-fixed few MB; MAT v5 files are read whole by scipy (their bound is the file's size), as are
+fixed few MB; MAT v5 files are read whole by scipy (their bound is the file's size, or for compressed
+variables the decoded bound of :mod:`diagnostics.recordings._limits`), as are
 bytes and file objects (already in memory, or read whole first).
 """
 
@@ -67,7 +68,8 @@ def read_segments(source: Source, *, max_samples: int, format: str | None = None
     Memory: about ``max_samples`` x channels x 8 bytes for the piece being built plus the one
     the caller holds, and a fixed few MB of file blocks (CSV and text 4 MiB blocks, MCAP one
     chunk, WAV, MAT v7.3 and TDMS one piece read at its offset), independent of the file's length.
-    MAT v5 files are read whole (scipy cannot read part of one): there the bound is the file.
+    MAT v5 files are read whole (scipy cannot read part of one): there the bound is the file,
+    or for compressed variables the decoded bound of :mod:`diagnostics.recordings._limits`.
     """
     options = ReadOptions(sample_rate_hz, channel, tachometer_channel, units)
     where = describe(source, name)
