@@ -55,7 +55,7 @@ def test_mcap_scenario_nested_100000_deep_is_refused(tmp_path: Path) -> None:
 def test_mcap_scenario_within_the_depth_is_read() -> None:
     """The bound is not a refusal of nesting: 60 levels of metadata read back as written."""
     data = hostile._mcap({"json": '{"a":' + "[" * 60 + "]" * 60 + "}", "ground_truth": "null"},
-                         "none")
+                         "")
     record = read_recording(data, format="mcap")
     assert record.scenario is not None
     depth, value = 0, record.scenario["a"]
@@ -138,3 +138,39 @@ def test_tdms_listings_over_all_segments_are_bounded() -> None:
     data = hostile.tdms_objects(per, segments=segments)
     with pytest.raises(RecordingError, match=r"object listings \(all segments\)"):
         read_recording(data, format="tdms", sample_rate_hz=1000.0)
+
+
+def _mcap_with_channels(n: int) -> bytes:
+    """A recording's MCAP file with ``n`` extra (empty) channels registered."""
+    import io
+
+    from diagnostics.recordings import mcap_format as m
+    from diagnostics.recordings._mcap_writer import McapWriter
+
+    record = hostile._recording()
+    out = io.BytesIO()
+    writer = McapWriter(out, compression="", compress=None, chunk_size=m.CHUNK_SIZE, crcs=False)
+    writer.start(profile="", library="hostile")
+    streams = m._streams(record, "hostile")
+    ids = m._register(writer, streams)
+    for i in range(n):
+        writer.register_channel(f"/extra/{i}", "json", 1, {})
+    m._write_samples(writer, record, streams, ids)
+    writer.finish()
+    return out.getvalue()
+
+
+def test_mcap_channels_are_counted_up_to_the_bound() -> None:
+    bound = DEFAULT_SETTINGS.max_file_objects
+    assert read_recording(_mcap_with_channels(bound - 1), format="mcap").n_samples == 2000
+    with pytest.raises(RecordingError, match=f"declares {bound + 1} channels, more than this "
+                                             f"reader takes \\({bound}\\)"):
+        read_recording(_mcap_with_channels(bound), format="mcap")
+
+
+def test_an_mcap_metadata_record_over_its_bound_is_refused() -> None:
+    big = "x" * (DEFAULT_SETTINGS.max_metadata_bytes + 1)
+    data = hostile._mcap({"json": "null", "ground_truth": "null", "note": big}, "")
+    with pytest.raises(RecordingError, match=r"a metadata record at byte \d+ is \d+ bytes, more "
+                                             "than this reader takes"):
+        read_recording(data, format="mcap")
