@@ -45,6 +45,13 @@ is 2-3 times slower and compresses *worse*. The checksum (xxhash64, verified by 
 decoder) replaces MCAP's optional chunk CRC-32, one more pass over all the text (about 10 ms per
 40 MB, 1/8 of the compression time).
 
+Bounds. Before the ``mcap`` library reads a file, :func:`_check_records` walks its top-level
+records: every chunk's declared and real uncompressed size (inflated in blocks, never whole)
+against ``max_mcap_chunk_bytes`` and, together, the decoded bound of the file's size
+(:mod:`diagnostics.recordings._limits`); channel, schema and metadata counts and sizes. Scenario
+metadata and JSON messages are parsed with bounded depth and digits
+(:mod:`diagnostics.bounded_parse`).
+
 Sources. :func:`read_mcap` takes a path, the file's bytes or a binary file object;
 :func:`write_mcap` a path (written atomically) or a binary file object (any stream: offsets are
 counted, not asked of it). Error messages are the same for each; only their ``where`` differs.

@@ -27,8 +27,9 @@ from tests.service.http.conftest import API_KEYS, Server, scenario_data
 
 #: Examples per route and phase (``SIDEBANDS_FUZZ_EXAMPLES`` for a longer run).
 MAX_EXAMPLES = int(os.environ.get("SIDEBANDS_FUZZ_EXAMPLES", "15"))
-#: Each route's whole fuzzing run must end within this (pytest-timeout).
-FUZZ_TIMEOUT_S = 120
+#: Each route's whole fuzzing run must end within this (pytest-timeout): two minutes, or 2 s a
+#: case for a longer run.
+FUZZ_TIMEOUT_S = max(120, 2 * MAX_EXAMPLES)
 
 CONFIG = {
     "generation": {"mode": "all", "max-examples": MAX_EXAMPLES,
