@@ -212,8 +212,9 @@ class MemberOrders:
         ``separation_bins`` bins, inside a grid line's main lobe, is unresolved: not judged (the
         grid's lines are far stronger than any run-out's, so the residue of their fit there, from
         a speed drift or an angle error or a window other than the one assumed, reads as a
-        family; a blind generator's healthy record at 1.1 bins gave a planet at 99 %). Without a turning carrier there is no planet-pass
-        grid of fractional orders, and the orders are returned as they are.
+        family; a blind generator's healthy record at 1.1 bins gave a planet at 99 %). Without a
+        turning carrier there is no planet-pass grid of fractional orders, and the orders are
+        returned as they are.
         """
         if not self.rotating_carrier or revolutions <= 0:
             return self
