@@ -339,8 +339,11 @@ def diagnose(recording: Recording, context: GearContext, baseline: Recording | N
     use_phase = base_tracked is not None and context.tachometer_locates_planets and \
         (baseline_context or context).tachometer_locates_planets and \
         tracked.speed_source == base_tracked.speed_source == "tachometer"
+    # Without a carrier-locked pulse on both, both records are still resampled on one shaft's
+    # angle (a tachometer's or the mesh line's): their carrier angles differ by an offset, fitted.
     speed_ratio = None if base_tracked is None else tracked.mean_speed_hz / base_tracked.mean_speed_hz
-    held = judge_held_members(analysis, base_analysis, use_phase, settings, speed_ratio=speed_ratio)
+    held = judge_held_members(analysis, base_analysis, use_phase, settings, speed_ratio=speed_ratio,
+                              common_angle=base_tracked is not None)
     warnings.extend(held.warnings)
     with _naming(recording.source):
         values = indicators(tracked, base_tracked, context.gearset)

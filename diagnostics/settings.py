@@ -220,6 +220,18 @@ class DiagnosisSettings(BaseModel):
     #: of their grid lines, taken out before the held member is judged) is noted in the
     #: warnings: an observation of the load or the sensor's mounting, never a fault.
     baseline_gain_note: Fraction01 = 0.1
+    #: The fitted slope of the lines' gain over a band, ``s`` in ``g (1 + s u_k)``, stands for a
+    #: speed a fraction ``r`` off moving the lines across the housing's transfer function: its
+    #: magnitude changes over the band by at most ``d ln|H| / d ln f ~ Q`` of a resonance per
+    #: unit ``r u_k``, so ``s`` has a Gaussian prior of scale ``baseline_slope_per_speed |r| +
+    #: baseline_slope_floor`` (``r`` the records' measured speed ratio less one): with equal
+    #: speeds the slope cannot take out a held member's change of shape. 10 is the Q of a
+    #: well-damped housing mode (5 % damping)...
+    baseline_slope_per_speed: PositiveFloat = 10.0
+    #: ...and this much slope is allowed at equal speeds, for another load (a change of a few
+    #: tenths of a per cent over a band of u_k up to about 0.2; none of the blind generator's 35
+    #: healthy pairs within 2 % of speed is reported with it).
+    baseline_slope_floor: PositiveFloat = 0.05
 
     # --- long records (diagnostics.segmented) ------------------------------------------------
     #: A record longer than this many samples is diagnosed in segments of about this length, and

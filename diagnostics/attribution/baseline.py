@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import erfcx
 
-from diagnostics.attribution.families import FamilyAnalysis
+from diagnostics.attribution.families import FamilyAnalysis, mesh_present
 from diagnostics.attribution.line_statistics import (
     best_top_sum,
     log10_noise_probability,
@@ -33,14 +33,16 @@ from diagnostics.settings import DEFAULT_SETTINGS, DiagnosisSettings
 
 @dataclass(frozen=True)
 class GainFit:
-    """The record's grid lines as the baseline's times a common gain and slope, and the rest.
+    """The record's grid lines as the baseline's times a gain and slope per band, and the rest.
 
-    The model of line ``k`` (order ``h_k``, offset ``u_k = (h_k - H_m) / H_m``) is
-    ``a_k = g (1 + s u_k) b_k + e_k`` (:func:`fit_common_gain`). ``gain`` is ``g`` (complex with
-    phases, real without), ``slope`` ``s`` (real: the slope of the transfer path's magnitude),
-    ``residual`` ``a_k - g (1 + s u_k) b_k``, ``z`` each residual over its own noise
-    (``z_k^2 ~ Exp(1)`` under noise alone, less the part the fit absorbed), ``fitted``
-    ``g (1 + s u_k) b_k``.
+    The model of line ``k`` (band ``j``: mesh harmonic ``l_j``; shift ``k`` from ``l_j H_m``,
+    offset ``u_k = k / (l_j H_m)``) is ``a_k = g_j e^{i k delta} (1 + s_j u_k) b_k + e_k``
+    (:func:`fit_common_gain`). ``gain`` and ``slope`` are the first band's ``g`` (complex with
+    phases, real without) and ``s`` (real: the slope of the transfer path's magnitude),
+    ``gains`` and ``slopes`` every band's, ``offset_rad`` the fitted carrier-angle offset
+    ``delta`` (None when it is not fitted), ``residual`` ``a_k`` less the model, ``z`` each
+    residual over its own noise (``z_k^2 ~ Exp(1)`` under noise alone, less the part the fit
+    absorbed), ``fitted`` the model.
     """
 
     gain: complex
@@ -48,22 +50,70 @@ class GainFit:
     residual: np.ndarray
     z: np.ndarray
     fitted: np.ndarray
+    gains: tuple[complex, ...] = ()
+    slopes: tuple[float, ...] = ()
+    offset_rad: float | None = None
 
 
-def _model(p: np.ndarray, b: np.ndarray, u: np.ndarray, complex_gain: bool
+@dataclass(frozen=True)
+class _Layout:
+    """Where each band's parameters sit in the real parameter vector ``p``: per band
+    ``(Re g, [Im g,] s)``, then ``delta`` when the carrier-angle offset is fitted."""
+
+    band: np.ndarray
+    n_bands: int
+    complex_gain: bool
+    fit_offset: bool
+
+    @property
+    def per_band(self) -> int:
+        return 3 if self.complex_gain else 2
+
+    @property
+    def size(self) -> int:
+        return self.n_bands * self.per_band + int(self.fit_offset)
+
+    def gains(self, p: np.ndarray) -> np.ndarray:
+        q = p[:self.n_bands * self.per_band].reshape(self.n_bands, self.per_band)
+        return q[:, 0] + 1j * q[:, 1] if self.complex_gain else q[:, 0].astype(complex)
+
+    def slope_index(self) -> np.ndarray:
+        return np.arange(self.n_bands) * self.per_band + self.per_band - 1
+
+    def start(self, delta: float) -> np.ndarray:
+        p = np.zeros(self.size)
+        p[np.arange(self.n_bands) * self.per_band] = 1.0
+        if self.fit_offset:
+            p[-1] = delta
+        return p
+
+
+def _model(p: np.ndarray, b: np.ndarray, u: np.ndarray, shift: np.ndarray, lay: _Layout
            ) -> tuple[np.ndarray, np.ndarray]:
-    """``g (1 + s u) b`` and its derivatives by the real parameters ``(Re g, [Im g,] s)``."""
-    g = complex(p[0], p[1]) if complex_gain else complex(p[0])
-    shape = (1.0 + p[-1] * u) * b
-    columns = [shape, 1j * shape] if complex_gain else [shape]
-    return g * shape, np.column_stack([*columns, g * u * b])
+    """``g_j e^{i k delta} (1 + s_j u) b`` and its derivatives by the real parameters ``p``."""
+    g = lay.gains(p)[lay.band]
+    s = p[lay.slope_index()][lay.band]
+    turn = np.exp(1j * shift * p[-1]) if lay.fit_offset else np.ones(b.size)
+    shape = turn * (1.0 + s * u) * b
+    fitted = g * shape
+    jac = np.zeros((b.size, lay.size), dtype=complex)
+    rows = np.arange(b.size)
+    first = lay.band * lay.per_band
+    jac[rows, first] = shape
+    if lay.complex_gain:
+        jac[rows, first + 1] = 1j * shape
+    jac[rows, first + lay.per_band - 1] = g * turn * u * b
+    if lay.fit_offset:
+        jac[:, -1] = 1j * shift * fitted
+    return fitted, jac
 
 
-def _line_variance(p: np.ndarray, u: np.ndarray, noise_a: float, noise_b: float,
-                   complex_gain: bool) -> np.ndarray:
-    """``Sigma_k = sigma_a^2 + |g (1 + s u_k)|^2 sigma_b^2``: the noise of a line's residual."""
-    g = complex(p[0], p[1]) if complex_gain else complex(p[0])
-    return np.maximum(noise_a ** 2 + np.abs(g * (1.0 + p[-1] * u)) ** 2 * noise_b ** 2, 1e-300)
+def _line_variance(p: np.ndarray, u: np.ndarray, noise_a: np.ndarray, noise_b: np.ndarray,
+                   lay: _Layout) -> np.ndarray:
+    """``Sigma_k = sigma_a^2 + |g_j (1 + s_j u_k)|^2 sigma_b^2``: the noise of a line's residual."""
+    g = lay.gains(p)[lay.band]
+    s = p[lay.slope_index()][lay.band]
+    return np.maximum(noise_a ** 2 + np.abs(g * (1.0 + s * u)) ** 2 * noise_b ** 2, 1e-300)
 
 
 def _real(z: np.ndarray, complex_gain: bool) -> np.ndarray:
@@ -71,63 +121,111 @@ def _real(z: np.ndarray, complex_gain: bool) -> np.ndarray:
     return np.concatenate([z.real, z.imag]) if complex_gain else np.real(z)
 
 
-def fit_common_gain(a: np.ndarray, b: np.ndarray, offsets: np.ndarray, noise_a: float,
-                    noise_b: float, iterations: int = 6) -> GainFit:
-    """Fit a common gain ``g`` and slope ``s`` of the lines ``a`` on ``b``, and judge the rest.
+def _offset_start(a: np.ndarray, b: np.ndarray, shift: np.ndarray, lay: _Layout,
+                  weight: np.ndarray, steps: int) -> float:
+    """The carrier-angle offset where the bands' gains alone fit best: the maximum over a grid
+    of ``delta`` of ``sum_j |sum_k w_k a_k conj(b_k) e^{-i k delta}|^2 / sum_k w_k |b_k|^2``
+    (Gauss-Newton then starts there: the offset is any angle, and ``k delta`` wraps)."""
+    grid = np.linspace(-math.pi, math.pi, steps, endpoint=False)
+    turn = np.exp(-1j * np.outer(grid, shift))
+    score = np.zeros(grid.size)
+    for j in range(lay.n_bands):
+        on = lay.band == j
+        cross = turn[:, on] @ (weight[on] * a[on] * np.conj(b[on]))
+        score += np.abs(cross) ** 2 / max(float(np.sum(weight[on] * np.abs(b[on]) ** 2)), 1e-300)
+    return float(grid[int(np.argmax(score))])
 
-    The model is ``a_k = g (1 + s u_k) b_k + e_k``, ``u_k = (h_k - H_m) / H_m``: ``g`` a common
-    gain (another load, a remounted sensor; complex for complex amplitudes, where its phase is a
-    constant offset between the records' angles), ``s`` a real slope over the band (a speed a
-    few per cent off moves the lines across the magnitude of the housing's transfer function).
-    The slope is real on purpose: a phase slope across the lines (``Im s``) is what a held
-    member's run-out makes (the odd part of its modulation across each planet's pass), and is
-    left to be judged.
+
+def fit_common_gain(a: np.ndarray, b: np.ndarray, offsets: np.ndarray, noise_a: float | np.ndarray,
+                    noise_b: float | np.ndarray, iterations: int = 6, *,
+                    band: np.ndarray | None = None, slope_scale: float = math.inf,
+                    shifts: np.ndarray | None = None) -> GainFit:
+    """Fit a gain ``g_j`` and slope ``s_j`` per band of the lines ``a`` on ``b``, and judge the rest.
+
+    The model is ``a_k = g_j e^{i k delta} (1 + s_j u_k) b_k + e_k``, ``u_k = k / (l_j H_m)``
+    (line ``k`` of band ``j``, the grid lines ``l_j H_m + k`` of mesh harmonic ``l_j``): ``g_j``
+    a gain of the band (another load, a remounted sensor; complex for complex amplitudes, where
+    its phase is a constant offset between the records' angles; one per band since a load
+    changes the mesh harmonics' ratio), ``s_j`` a real slope over the band (a speed a few per
+    cent off moves the lines across the magnitude of the housing's transfer function). The
+    slope is real on purpose: a phase slope across the lines is what a held member's run-out
+    makes (the odd part of its modulation across each planet's pass), and is left to be judged.
+    With ``shifts`` (complex amplitudes whose carrier angles are known only up to an offset: an
+    input-shaft tachometer, or none) the offset ``delta`` is fitted too: a carrier-angle shift
+    between two records turns line ``l H_m + k`` by ``k delta`` once ``g_j`` has taken the
+    band's common phase.
+
+    The slope has a Gaussian prior ``s_j ~ N(0, slope_scale^2)`` (a ridge; ``inf``: unbounded):
+    it stands only for a small difference of speed or load, and bounded so it cannot absorb a
+    held member's change of shape (``baseline_slope_per_speed``).
 
     The noise of ``e_k`` is that of ``a_k`` and that of ``b_k`` carried through the gain:
-    ``Sigma_k = sigma_a^2 + |g (1 + s u_k)|^2 sigma_b^2`` (errors in the regressor, to first
-    order: the lines that carry the fit stand far above the noise). The real parameters
-    ``p = (Re g, Im g, s)`` (magnitudes: ``(g, s)``) minimise ``sum |e_k|^2 / Sigma_k``
-    (Gauss-Newton from ``g = 1, s = 0``, the weights updated each step). With ``J`` the model's
-    derivatives in real rows scaled by ``1 / sqrt(Sigma)`` (each real part of the scaled noise
-    has variance 1/2), ``C = (J^T J)^-1 / 2`` is the parameters' covariance, and line ``k``'s
-    residual (two real parts) has the covariance ``V_k = (Sigma_k / 2) I - G_k C G_k^T``
-    (``G_k`` its unscaled rows of the derivatives): the fitted parameters' uncertainty carried to
-    the line. Its statistic ``z_k^2 = r_k^T V_k^-1 r_k / 2`` is then ``Exp(1)`` (half a
-    chi-square of 2 dof) under complex Gaussian noise, whatever share of the line the fit took:
-    the designed false-alarm rate ``exp(-z^2)`` of one line holds for the residual too. For
-    magnitudes (one real part, ``r_k^2 / V_k`` chi-square of 1 dof) ``P(z_k > z) = erfc(z)``,
-    under ``exp(-z^2)``: the same bound.
+    ``Sigma_k = sigma_a^2 + |g_j (1 + s_j u_k)|^2 sigma_b^2`` (errors in the regressor, to first
+    order: the lines that carry the fit stand far above the noise). The real parameters ``p``
+    minimise ``sum |e_k|^2 / Sigma_k + sum_j s_j^2 / (2 slope_scale^2)`` (Gauss-Newton, the
+    weights updated each step; the prior as one more row). With ``J`` the model's derivatives
+    in real rows scaled by ``1 / sqrt(Sigma)`` (each real part of the scaled noise has variance
+    1/2) and the prior's rows, ``C = (J^T J)^-1 / 2`` is the parameters' posterior covariance,
+    and line ``k``'s residual (two real parts) has the covariance
+    ``V_k = (Sigma_k / 2) I - G_k C G_k^T`` (``G_k`` its unscaled rows of the derivatives; the
+    same form with the prior when the true slope is drawn from it). Its statistic
+    ``z_k^2 = r_k^T V_k^-1 r_k / 2`` is then ``Exp(1)`` (half a chi-square of 2 dof) under
+    complex Gaussian noise, whatever share of the line the fit took: the designed false-alarm
+    rate ``exp(-z^2)`` of one line holds for the residual too. For magnitudes (one real part,
+    ``r_k^2 / V_k`` chi-square of 1 dof) ``P(z_k > z) = erfc(z)``, under ``exp(-z^2)``.
 
     Parameters
     ----------
     a, b : ndarray
         The record's and the baseline's line amplitudes (complex, or real magnitudes).
     offsets : ndarray
-        ``u_k = (h_k - H_m) / H_m`` of each line.
-    noise_a, noise_b : float
+        ``u_k`` of each line.
+    noise_a, noise_b : float or ndarray
         The complex noise standard deviation of one line of each record (``sqrt(E|e|^2)``,
-        signal units).
+        signal units), or of each line.
     iterations : int
         Gauss-Newton steps.
+    band : ndarray of int, optional
+        Each line's band ``0 .. n-1`` (None: one band).
+    slope_scale : float
+        The prior's standard deviation of each slope (``inf``: no prior).
+    shifts : ndarray, optional
+        ``k`` of each line: fit the carrier-angle offset (complex amplitudes only).
     """
     a, b, u = np.asarray(a), np.asarray(b), np.asarray(offsets, dtype=float)
     complex_gain = np.iscomplexobj(a) or np.iscomplexobj(b)
-    p = np.array([1.0, 0.0, 0.0] if complex_gain else [1.0, 0.0])
+    band = np.zeros(a.size, dtype=int) if band is None else np.asarray(band, dtype=int)
+    fit_offset = shifts is not None and complex_gain
+    shift = np.zeros(a.size) if shifts is None else np.asarray(shifts, dtype=float)
+    lay = _Layout(band, int(band.max()) + 1 if band.size else 1, complex_gain, fit_offset)
+    noise_a = np.broadcast_to(np.asarray(noise_a, dtype=float), a.shape)
+    noise_b = np.broadcast_to(np.asarray(noise_b, dtype=float), a.shape)
+    prior = np.zeros(lay.size)
+    if math.isfinite(slope_scale):
+        prior[lay.slope_index()] = 1.0 / (math.sqrt(2.0) * max(slope_scale, 1e-12))
+    delta0 = 0.0
+    if fit_offset:
+        weight = 1.0 / np.maximum(noise_a ** 2 + noise_b ** 2, 1e-300)
+        delta0 = _offset_start(a, b, shift, lay, weight, steps=64 * int(np.max(np.abs(shift)) + 1))
+    p = lay.start(delta0)
     for _ in range(max(iterations, 1)):
-        fitted, jac = _model(p, b, u, complex_gain)
-        sigma2 = _line_variance(p, u, noise_a, noise_b, complex_gain)
+        fitted, jac = _model(p, b, u, shift, lay)
+        sigma2 = _line_variance(p, u, noise_a, noise_b, lay)
         scale = 1.0 / np.sqrt(sigma2)
-        step = np.linalg.lstsq(_real(scale[:, None] * jac, complex_gain),
-                               _real(scale * (a - fitted), complex_gain), rcond=None)[0]
-        p = p + step
-    fitted, jac = _model(p, b, u, complex_gain)
-    gain = complex(p[0], p[1]) if complex_gain else complex(p[0])
-    sigma2 = _line_variance(p, u, noise_a, noise_b, complex_gain)
+        rows = np.vstack([_real(scale[:, None] * jac, complex_gain), np.diag(prior)])
+        target = np.concatenate([_real(scale * (a - fitted), complex_gain), -prior * p])
+        p = p + np.linalg.lstsq(rows, target, rcond=None)[0]
+    fitted, jac = _model(p, b, u, shift, lay)
+    sigma2 = _line_variance(p, u, noise_a, noise_b, lay)
     j = _real(jac / np.sqrt(sigma2)[:, None], complex_gain)
-    cov = np.linalg.pinv(j.T @ j) / 2.0
+    cov = np.linalg.pinv(j.T @ j + np.diag(prior ** 2)) / 2.0
     residual = a - fitted
-    return GainFit(gain, float(p[-1]), residual,
-                   _line_z(residual, jac, cov, sigma2, complex_gain), fitted)
+    gains = lay.gains(p)
+    slopes = p[lay.slope_index()]
+    offset = float(np.angle(np.exp(1j * p[-1]))) if fit_offset else None
+    return GainFit(complex(gains[0]), float(slopes[0]), residual,
+                   _line_z(residual, jac, cov, sigma2, complex_gain), fitted,
+                   tuple(complex(g) for g in gains), tuple(float(s) for s in slopes), offset)
 
 
 def _line_z(residual: np.ndarray, jac: np.ndarray, cov: np.ndarray, sigma2: np.ndarray,
@@ -169,18 +267,95 @@ class BaselineChange:
     rule: str | None = None
     p_noise: float = 1.0
     log10_p_noise: float = 0.0
+    harmonics: tuple[int, ...] = (1,)
 
 
-def grid_lines(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEFAULT_SETTINGS
-               ) -> tuple[np.ndarray, np.ndarray, float]:
-    """The grid lines ``H_m + k``, ``|k| <=`` :meth:`~diagnostics.settings.DiagnosisSettings.
-    max_shift`, of a record: their orders, complex peak amplitudes ``2 X / M`` (signal units) and
-    the complex noise standard deviation of one line (``2 sigma_bin / M``)."""
-    fit, mesh_order = analysis.fit, analysis.orders.mesh
+def grid_lines(analysis: FamilyAnalysis, settings: DiagnosisSettings = DEFAULT_SETTINGS,
+               harmonic: int = 1) -> tuple[np.ndarray, np.ndarray, float]:
+    """The grid lines ``l H_m + k``, ``|k| <=`` :meth:`~diagnostics.settings.DiagnosisSettings.
+    max_shift`, of a record's mesh harmonic ``l``: their orders, complex peak amplitudes
+    ``2 X / M`` (signal units) and the complex noise standard deviation of one line
+    (``2 sigma_bin / M``: the band's line fit's, or for a band the families did not fit the
+    bins between the grid lines', :func:`between_grid_noise`)."""
+    fit, centre = analysis.fit, harmonic * analysis.orders.mesh
     span = settings.max_shift(analysis.orders.n_planets)
     m, r = fit.transform_length, fit.revolutions
-    orders = np.arange(math.ceil(mesh_order - span), math.floor(mesh_order + span) + 1)
-    return orders, 2.0 * fit.dft[orders * r] / m, 2.0 * fit.harmonics[1].bin_noise / m
+    orders = np.arange(math.ceil(centre - span), math.floor(centre + span) + 1)
+    noise = fit.harmonics[harmonic].bin_noise if harmonic in fit.harmonics else \
+        between_grid_noise(fit.dft, r, centre, span + settings.band_margin_orders)
+    return orders, 2.0 * fit.dft[orders * r] / m, 2.0 * noise / m
+
+
+def between_grid_noise(dft: np.ndarray, revolutions: int, centre: float, span: float) -> float:
+    """The RMS noise of one DFT bin from the bins between the whole orders within ``span`` of
+    ``centre``: ``median |X|^2 / ln 2`` (``|X|^2`` of complex Gaussian noise is exponential,
+    its median ``ln 2`` of its mean; the median ignores the few lines of moving members)."""
+    r = revolutions
+    lo, hi = max(int((centre - span) * r), 1), min(int((centre + span) * r), dft.size)
+    k = np.arange(lo, hi)
+    off = k[k % r != 0]
+    if off.size == 0:
+        return 0.0
+    return math.sqrt(float(np.median(np.abs(dft[off]) ** 2)) / math.log(2.0))
+
+
+def compared_harmonics(record: FamilyAnalysis, baseline: FamilyAnalysis,
+                       settings: DiagnosisSettings = DEFAULT_SETTINGS) -> list[int]:
+    """The mesh harmonics whose grid lines both records show: the first always, each other up to
+    ``max_mesh_harmonics`` when its band lies below both records' highest order and its grid
+    lines stand out in both (:func:`~diagnostics.attribution.families.mesh_present`: a held
+    member's run-out modulates every harmonic of its mesh)."""
+    orders = record.orders
+    shift = settings.max_shift(orders.n_planets)
+    span = shift + settings.band_margin_orders
+    reach = orders.n_planets if orders.rotating_carrier else 0
+    found = [1]
+    for ell in range(2, settings.max_mesh_harmonics + 1):
+        centre = ell * orders.mesh
+        if all(centre + span + settings.harmonic_headroom_orders
+               < 0.5 * f.transform_length / f.revolutions
+               and mesh_present(f.dft, f.revolutions, centre, span, reach, settings)
+               for f in (record.fit, baseline.fit)):
+            found.append(ell)
+    return found
+
+
+@dataclass(frozen=True)
+class GridBands:
+    """The grid lines of the compared harmonics of two records, line by line: ``orders``,
+    ``shifts`` ``k`` from the band's ``l H_m``, ``offsets`` ``u_k = k / (l H_m)``, ``band``
+    (index into ``harmonics``), amplitudes ``a`` and ``b``, the noise of each line in each
+    record and the floor of a change (``baseline_min_change`` of the band's mesh line)."""
+
+    harmonics: tuple[int, ...]
+    orders: np.ndarray
+    shifts: np.ndarray
+    offsets: np.ndarray
+    band: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    noise_a: np.ndarray
+    noise_b: np.ndarray
+    floor: np.ndarray
+
+
+def grid_bands(record: FamilyAnalysis, baseline: FamilyAnalysis,
+               settings: DiagnosisSettings = DEFAULT_SETTINGS) -> GridBands:
+    """The :class:`GridBands` of :func:`compared_harmonics`."""
+    harmonics = compared_harmonics(record, baseline, settings)
+    parts: list[tuple[np.ndarray, ...]] = []
+    m, r = record.fit.transform_length, record.fit.revolutions
+    for j, ell in enumerate(harmonics):
+        centre = ell * record.orders.mesh
+        orders, a, na = grid_lines(record, settings, ell)
+        _, b, nb = grid_lines(baseline, settings, ell)
+        mesh_line = record.fit.mesh_amplitude if ell == 1 else \
+            2.0 * abs(record.fit.dft[int(round(centre * r))]) / m
+        ones = np.ones(orders.size)
+        parts.append((orders, orders - centre, (orders - centre) / centre, j * ones, a, b,
+                      na * ones, nb * ones, settings.baseline_min_change * mesh_line * ones))
+    cols = [np.concatenate(c) for c in zip(*parts, strict=True)]
+    return GridBands(tuple(harmonics), cols[0], cols[1], cols[2], cols[3].astype(int), *cols[4:])
 
 
 def exp_equivalent(z: np.ndarray, complex_gain: bool) -> np.ndarray:
@@ -192,9 +367,17 @@ def exp_equivalent(z: np.ndarray, complex_gain: bool) -> np.ndarray:
     return z ** 2 if complex_gain else z ** 2 - np.log(erfcx(z))
 
 
+def slope_scale(speed_difference: float, settings: DiagnosisSettings = DEFAULT_SETTINGS) -> float:
+    """The prior's scale of the band's slope: ``baseline_slope_per_speed |r| +
+    baseline_slope_floor`` for records a fraction ``r`` apart in speed."""
+    return settings.baseline_slope_per_speed * abs(speed_difference) + settings.baseline_slope_floor
+
+
 def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_label: str,
                     use_phase: bool = True,
-                    settings: DiagnosisSettings = DEFAULT_SETTINGS) -> BaselineChange:
+                    settings: DiagnosisSettings = DEFAULT_SETTINGS, *,
+                    common_angle: bool = False,
+                    speed_ratio: float | None = None) -> BaselineChange:
     """Compare the shape of the healthy-grid lines ``H_m + k`` of a record with its baseline's.
 
     The lines within the planet-pass spread (:func:`grid_lines`) are fitted as the baseline's
@@ -236,16 +419,19 @@ def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_lab
     settings : DiagnosisSettings
     """
     mesh_order = record.orders.mesh
-    orders, a, noise_a = grid_lines(record, settings)
-    _, b, noise_b = grid_lines(baseline, settings)
-    if not use_phase:
-        a, b = np.abs(a), np.abs(b)
-    fit = fit_common_gain(a, b, (orders - mesh_order) / mesh_order, noise_a, noise_b)
+    lines = grid_bands(record, baseline, settings)
+    a, b = (lines.a, lines.b) if use_phase or common_angle else (np.abs(lines.a), np.abs(lines.b))
+    ratio = settings.baseline_speed_tolerance if speed_ratio is None or not \
+        math.isfinite(speed_ratio) else abs(speed_ratio - 1.0)
+    fit = fit_common_gain(a, b, lines.offsets, lines.noise_a, lines.noise_b, band=lines.band,
+                          slope_scale=slope_scale(ratio, settings),
+                          shifts=lines.shifts if common_angle and not use_phase else None)
+    orders = lines.orders
     delta = np.abs(fit.residual)
     z = fit.z
-    above_floor = delta >= settings.baseline_min_change * record.fit.mesh_amplitude
+    above_floor = delta >= lines.floor
     changed = above_floor & (z >= settings.baseline_min_z)
-    y = np.where(above_floor, exp_equivalent(z, use_phase), 0.0)
+    y = np.where(above_floor, exp_equivalent(z, use_phase or common_angle), 0.0)
     m = int(orders.size)
     energy = best_top_sum(y, settings.energy_top_k)
     strongest = 10.0 * math.log10(float(y[changed].max())) if changed.any() else -math.inf
@@ -255,10 +441,11 @@ def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_lab
         "summed change" if energy.p_noise <= settings.energy_false_alarm else None
     summed = np.argsort(-y, kind="stable")[:energy.k] if rule == "summed change" else []
     shown = sorted(set(np.flatnonzero(changed)) | set(summed), key=lambda i: -y[i])
-    lines = [_line_evidence(float(orders[i]), mesh_order, float(delta[i]), float(z[i]),
-                            member_label, settings) for i in shown[:settings.evidence_lines]]
+    evidence = [_line_evidence(float(orders[i]), lines.harmonics[lines.band[i]], mesh_order,
+                               float(delta[i]), float(z[i]), member_label, settings)
+                for i in shown[:settings.evidence_lines]]
     if rule == "summed change":
-        lines.insert(0, Evidence(
+        evidence.insert(0, Evidence(
             order=float(orders[summed[0]]),
             family=f"summed change of the {energy.k} strongest grid lines H_m + k "
                    f"({member_label} run-out)",
@@ -267,16 +454,18 @@ def baseline_change(record: FamilyAnalysis, baseline: FamilyAnalysis, member_lab
             lines=int(energy.k), p_noise=float(f"{energy.p_noise:.3g}")))
     total = float(np.sum(np.abs(fit.fitted) ** 2))
     rel = math.sqrt(float(np.sum(delta ** 2)) / total) if total > 0 else 0.0
-    return BaselineChange(tuple(lines), rel, rule is not None, m, fit, int(changed.sum()), rule,
-                          p_noise, log10_p)
+    return BaselineChange(tuple(evidence), rel, rule is not None, m, fit, int(changed.sum()), rule,
+                          p_noise, log10_p, lines.harmonics)
 
 
-def _line_evidence(order: float, mesh_order: float, amplitude: float, z: float,
+def _line_evidence(order: float, harmonic: int, mesh_order: float, amplitude: float, z: float,
                    member_label: str, settings: DiagnosisSettings) -> Evidence:
     """One grid line's change as an evidence entry (``snr_db``: ``20 log10 z``, capped)."""
-    sign = "+" if order >= mesh_order else "-"
+    centre = harmonic * mesh_order
+    sign = "+" if order >= centre else "-"
     snr = 20.0 * math.log10(max(z, 1e-300))
-    return Evidence(order=order, family=f"change of H_m {sign} {abs(order - mesh_order):g} "
+    name = "H_m" if harmonic == 1 else f"{harmonic} H_m"
+    return Evidence(order=order, family=f"change of {name} {sign} {abs(order - centre):g} "
                     f"({member_label} run-out)", amplitude=amplitude,
                     snr_db=round(min(snr, settings.baseline_snr_cap_db), 2),
                     kind="baseline-change")
@@ -314,11 +503,17 @@ def gain_warning(comparison: BaselineComparison,
 #: Why a held member is not judged when only the lines' magnitudes can be compared. In the
 #: simulator a held ring's run-out leaves its magnitudes' shape 11-12 dB under its complex
 #: shape change (a 20 um run-out at 50 dB: 16 dB over the lines' noise, against 28 dB with the
-#: phases), and an unknown carrier-angle offset between the records (a phase linear in the
-#: order) would take the same share out of the complex comparison: a healthy-looking record
-#: says nothing of the held member then.
+#: phases): a healthy-looking record says nothing of the held member then.
 MAGNITUDES_ONLY = ("only line magnitudes can be compared without a carrier tachometer on both "
                    "records; a held member's run-out that moves the lines' phases is not seen")
+
+#: Why a held member is not judged when the phases are compared up to a fitted carrier-angle
+#: offset (an input-shaft tachometer, or none, on either record): the offset turns line
+#: ``l H_m + k`` by ``k delta``, and the part of a run-out's change that is such a phase (in the
+#: simulator most of a held ring's) is taken out with it.
+OFFSET_UNKNOWN = ("the records' carrier angles are compared only up to an offset without a "
+                  "carrier tachometer on both; the part of a held member's run-out that turns "
+                  "the lines by a phase growing evenly across the band is taken out with it")
 
 
 @dataclass(frozen=True)
@@ -338,15 +533,19 @@ class HeldMemberJudgement:
 def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
                        use_phase: bool = True,
                        settings: DiagnosisSettings = DEFAULT_SETTINGS, *,
-                       speed_ratio: float | None = None) -> HeldMemberJudgement:
+                       speed_ratio: float | None = None,
+                       common_angle: bool = False) -> HeldMemberJudgement:
     """Each held member: a baseline-change attribution, or the statement that it cannot be judged.
 
     The confidence of a change is one minus the chance that noise gives its detecting statistics
     (:attr:`BaselineChange.p_noise`), its ``score_log10_p_noise`` that chance's ``log10``,
-    unsaturated. Without phases (``use_phase`` False) a held member with no change is reported
-    unjudged (:data:`MAGNITUDES_ONLY`): its run-out is mostly a phase that grows across the
-    band, which magnitudes do not show. ``speed_ratio`` (the record's mean speed over the
-    baseline's) is only reported.
+    unsaturated. Without a carrier tachometer on both records (``use_phase`` False) the
+    complex amplitudes are compared up to a fitted carrier-angle offset when both are
+    order-tracked on a common shaft angle (``common_angle``), else the magnitudes; either way a
+    held member with no change is reported unjudged (:data:`OFFSET_UNKNOWN`,
+    :data:`MAGNITUDES_ONLY`): its run-out is mostly a phase that grows across the band, which
+    neither comparison fully keeps. ``speed_ratio`` (the record's mean speed over the
+    baseline's) bounds the fitted slopes (:func:`slope_scale`) and is reported.
     """
     attributions: list[Attribution] = []
     ambiguities: list[str] = []
@@ -362,9 +561,11 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
                                 "run-out moves no line off the whole-order grid; a baseline "
                                 "record of the same gearbox would judge it"))
             continue
-        change = baseline_change(record, baseline, m, use_phase, settings)
+        change = baseline_change(record, baseline, m, use_phase, settings,
+                                 common_angle=common_angle, speed_ratio=speed_ratio)
         if comparison is None:
-            comparison = comparison_summary(change, record.orders.mesh, use_phase, speed_ratio)
+            comparison = comparison_summary(change, record.orders.mesh, use_phase or common_angle,
+                                            speed_ratio)
             notes = [n for n in (gain_warning(comparison, settings),) if n]
         if change.changed:
             attributions.append(Attribution(
@@ -372,6 +573,6 @@ def judge_held_members(record: FamilyAnalysis, baseline: FamilyAnalysis | None,
                 modulation="am", evidence=change.lines, method="baseline-change",
                 score_log10_p_noise=round(change.log10_p_noise, 4)))
         elif not use_phase:
-            unjudged.append((m, MAGNITUDES_ONLY))
+            unjudged.append((m, OFFSET_UNKNOWN if common_angle else MAGNITUDES_ONLY))
     return HeldMemberJudgement(tuple(attributions), tuple(ambiguities), tuple(unjudged),
                                comparison, tuple(notes))

@@ -59,6 +59,8 @@ INVALID: dict[str, object] = {
     "baseline_min_lines": 0,
     "baseline_snr_cap_db": 0.0,
     "baseline_gain_note": 1.0,                  # a fraction
+    "baseline_slope_per_speed": 0.0,
+    "baseline_slope_floor": 0.0,
     "max_segment_samples": 1000,
     "speed_note_tolerance": 1.5,                # a fraction
     "tachometer_speed_tolerance": -0.1,

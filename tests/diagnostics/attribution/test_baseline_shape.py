@@ -61,7 +61,9 @@ def test_a_louder_or_quieter_healthy_record_is_healthy(gain: float, speed: float
     assert report.attributions == () and report.healthy
     comparison = report.baseline
     assert comparison is not None and comparison.changed_lines == 0
-    assert comparison.lines_compared == 4 * 4 + 5 and comparison.gain_phase_deg is not None
+    # 2N + 2 = 10 lines each side of each compared mesh harmonic's centre: the first, and the
+    # simulator's second and third when their grid lines stand out in both records.
+    assert comparison.lines_compared in (21, 42, 63) and comparison.gain_phase_deg is not None
     assert comparison.speed_ratio == pytest.approx(speed, abs=2e-4)
     # The simulated mesh response rises with the speed: about 2.9 % per % here.
     assert comparison.gain_ratio == pytest.approx(gain * (1 + 2.9 * (speed - 1)), rel=0.01)
