@@ -57,13 +57,10 @@ BASELINE_NOISE_SEED = 99
 
 #: Relations that fail on today's code for a record (xfail, strict: the fix makes them pass).
 KNOWN_FAILURES: dict[tuple[str, str], str] = {}
-#: Relations that cannot apply to a record, with what their reason must say: without a tachometer
-#: on both records only the grid lines' magnitudes can be compared, which do not show the held
-#: ring's run-out (mostly a phase that grows across the band), so the variant lists the ring as
-#: unjudged instead of healthy, and the original's only member is left out of the comparison.
-NOT_APPLICABLE: dict[tuple[str, str], str] = {
-    ("no-tachometer", "ring-held-20um"): "ring unjudged in the variant (only line magnitudes",
-}
+#: Relations that cannot apply to a record, with what their reason must say. (Without a
+#: tachometer both records are still resampled on the mesh line's angle, so the held ring's
+#: run-out is compared with phases up to a fitted carrier-angle offset, and found: none here.)
+NOT_APPLICABLE: dict[tuple[str, str], str] = {}
 
 
 def _clean(faults: list[dict[str, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

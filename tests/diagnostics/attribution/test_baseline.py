@@ -10,6 +10,7 @@ import pytest
 
 from diagnostics.attribution.baseline import (
     MAGNITUDES_ONLY,
+    OFFSET_UNKNOWN,
     baseline_change,
     exp_equivalent,
     fit_common_gain,
@@ -254,3 +255,42 @@ def test_a_louder_healthy_record_is_no_change_and_says_how_much() -> None:
     notes = judge_held_members(quieter, analysis(0.0, 2)).warnings
     assert notes == ("the record is 15.0 % quieter than its baseline: another load or a remounted "
                      "sensor; taken out before the held member is judged",)
+
+
+def test_the_slope_prior_keeps_a_shape_change_the_free_slope_takes() -> None:
+    """A change of magnitude that grows evenly across the band (a shape change the free slope
+    fits whole) stays in the residual once the slope's prior scale is far under it: the ridge
+    solution is s = s_true / (1 + 1 / (2 sigma_s^2 sum u^2 |b|^2 / Sigma)), near 0 here."""
+    b = synthetic_lines(7)
+    a = (1 + 0.5 * OFFSETS) * b
+    free = fit_common_gain(a, b, OFFSETS, 1e-4, 1e-4)
+    assert free.slope == pytest.approx(0.5, abs=1e-9) and np.max(free.z) < 1e-3
+    held = fit_common_gain(a, b, OFFSETS, 1e-4, 1e-4, slope_scale=1e-6)
+    assert abs(held.slope) < 1e-3 and np.max(held.z) > 100.0
+
+
+def test_the_fit_recovers_a_carrier_angle_offset_in_each_band() -> None:
+    """Two bands (harmonics 1 and 2 of H_m = 140) with their own gains and slopes and one
+    carrier-angle offset delta, line l H_m + k turned by k delta: all come back exactly, from any
+    offset over the turn (the fit starts on a grid of offsets)."""
+    b = np.concatenate([synthetic_lines(8), synthetic_lines(9)])
+    k = np.tile(np.arange(-10, 11), 2).astype(float)
+    band = np.repeat([0, 1], 21)
+    u = k / np.where(band == 0, 140.0, 280.0)
+    g = np.where(band == 0, 0.9 * np.exp(0.3j), 1.2 * np.exp(-1.1j))
+    s = np.where(band == 0, 0.4, -0.7)
+    for delta in (2.5, -0.04):
+        a = g * np.exp(1j * k * delta) * (1 + s * u) * b
+        fit = fit_common_gain(a, b, u, 1e-6, 1e-6, band=band, shifts=k)
+        assert fit.offset_rad == pytest.approx(delta, abs=1e-9)
+        assert fit.slopes == pytest.approx((0.4, -0.7), abs=1e-9)
+        assert np.max(np.abs(fit.residual)) < 1e-9
+
+
+def test_phases_up_to_an_offset_leave_an_unchanged_held_member_unjudged() -> None:
+    """On a common shaft angle without a carrier-locked pulse an unchanged held member is
+    unjudged, with the offset's reason."""
+    quiet = judge_held_members(analysis(0.0, 1), analysis(0.0, 2), use_phase=False,
+                               common_angle=True)
+    assert quiet.attributions == () and quiet.unjudged == (("ring", OFFSET_UNKNOWN),)
+    assert quiet.comparison is not None and quiet.comparison.phase_compared
