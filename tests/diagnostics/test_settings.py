@@ -59,6 +59,8 @@ INVALID: dict[str, object] = {
     "baseline_min_lines": 0,
     "baseline_snr_cap_db": 0.0,
     "baseline_gain_note": 1.0,                  # a fraction
+    "baseline_slope_per_speed": 0.0,
+    "baseline_slope_floor": 0.0,
     "max_segment_samples": 1000,
     "max_inflation_ratio": 0.5,                 # a file may always decode to itself
     "max_mcap_chunk_bytes": 1000,
