@@ -859,6 +859,21 @@ def verdict(attributions: Sequence[Attribution], unjudged: Iterable[UnjudgedMemb
     return Verdict(not attributions, missing, judged, qualification)
 
 
+def reported_confidence(attribution: Attribution, tachometer: bool) -> float:
+    """The contract's ``confidence``: the probability that the attributed member is faulty.
+
+    The calibrated probability that the attribution's evidence is a run-out's
+    (:func:`~diagnostics.attribution.calibration.calibrated`), shared among the members of a
+    split: coinciding families that nothing in the record tells apart (``coincides_with`` without
+    ``decided_by``) are one fault of one of ``k`` members, each as likely as the others, so each
+    is faulty with ``1 / k`` of that probability.
+    """
+    p = calibrated(attribution, tachometer=tachometer)
+    if attribution.coincides_with and attribution.decided_by is None:
+        p /= 1 + len(attribution.coincides_with)
+    return round(p, 4)
+
+
 def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearSet,
                     analysis: FamilyAnalysis, attributions: list[Attribution],
                     ambiguities: list[str], warnings: list[str],
@@ -873,8 +888,8 @@ def assemble_report(recording: Recording, tracked: TrackedRecord, gearset: GearS
     ``baseline`` is the held member's comparison with the baseline record.
     """
     tachometer = tracked.speed_source == "tachometer"
-    ranked = rank_attributions([a.model_copy(update={"confidence": round(
-        calibrated(a, tachometer=tachometer), 4)}) for a in attributions])
+    ranked = rank_attributions([a.model_copy(update={"confidence": reported_confidence(
+        a, tachometer)}) for a in attributions])
     judged = verdict(ranked, (UnjudgedMember(member=m, reason=why) for m, why in unjudged or []))
     revs = round(tracked.signal.revolutions, 3)
     rotating, o = analysis.orders.rotating_carrier, gearset.reference_orders()

@@ -9,10 +9,10 @@ stronger detected family's intermodulation and spreading explain is not detected
 Every member detected on its own is reported (double faults stay visible). Members whose families
 coincide (the same fractional orders, ``Z_s = Z_p``) are told apart by the planet-pass windows when
 a tachometer gives them (a planet run-out lives in one planet's window, a sun run-out in all), else
-reported as a split: one attribution per member, each naming the others in ``coincides_with``. A
-confidence is always the detection probability of the family (one minus the chance that noise
-explains its evidence), never a share of it: a 50 % split between two coinciding members is not a
-50 % detection. An attribution carries the evidence that made it
+reported as a split: one attribution per member, each naming the others in ``coincides_with``.
+Here a confidence is the detection probability of the family (one minus the chance that noise
+explains its evidence); the report calibrates it and shares it among a split's members
+(:func:`diagnostics.diagnosis.reported_confidence`). An attribution carries the evidence that made it
 (:func:`~diagnostics.attribution.families.evidence_of`); a family with none is not attributed.
 Members the record cannot judge (a family with every line on the whole-order grid) are listed by
 :func:`unjudged_members`. The caller ranks the attributions: most confident first and, between

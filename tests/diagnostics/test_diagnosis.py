@@ -212,13 +212,16 @@ def coinciding_gearset():
 def test_coinciding_families_are_reported_ambiguous(coinciding_gearset: str) -> None:
     """Z_s = Z_p gives H_s/c = H_p/c (Section 3.1): without a tachometer a planet run-out cannot be
     told from a sun run-out, and the report says so: a split, each attribution naming the other
-    member, at the family's detection probability (a clear family: near 1, not a 50 % share)."""
+    member, each at half the probability that the family is a run-out's (one fault of one of
+    two members)."""
     report = run(coinciding_gearset, (fault("planet", 1),), tachometer=False)
     assert set(sources(report)) == {"sun", "planet"}
     assert any("coincide" in a for a in report.ambiguities)
     assert {a.source: a.coincides_with for a in report.attributions} == {
         "sun": ("planet",), "planet": ("sun",)}
-    assert all(a.decided_by is None and a.confidence > 0.99 for a in report.attributions)
+    # One fault of one of two members: each is faulty with half the family's probability.
+    assert all(a.decided_by is None and 0.4 < a.confidence <= 0.5 for a in report.attributions)
+    assert all(a.score_log10_p_noise < -10 for a in report.attributions)
 
 
 @pytest.mark.filterwarnings("ignore::diagnostics.kinematics.GeometryWarning")

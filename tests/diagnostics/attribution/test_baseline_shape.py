@@ -79,5 +79,5 @@ def test_a_held_ring_runout_is_found_whatever_the_gain(runout_um: float, gain: f
     rec = measured(simulated(ring_runout_um=runout_um), seed=int(runout_um), gain=gain)
     report = diagnose(rec, gear_context(rec), baseline()).report
     assert [(a.source, a.method) for a in report.attributions] == [("ring", "baseline-change")]
-    assert report.attributions[0].confidence > 0.99
+    assert report.attributions[0].score_log10_p_noise < -10
     assert report.baseline.gain_ratio == pytest.approx(gain, rel=0.01)
