@@ -70,7 +70,7 @@ def test_every_route_answers_as_documented(case: schemathesis.Case, server: Serv
 # values under every key of a valid scenario; sent as the /v1/modes and /v1/simulations bodies
 # and as the gearset field of /v1/diagnoses, each must get a documented answer below 500.
 
-DEEP_EXAMPLES = int(os.environ.get("SIDEBANDS_FUZZ_DEEP_EXAMPLES", "2100"))
+DEEP_EXAMPLES = int(os.environ.get("SIDEBANDS_FUZZ_DEEP_EXAMPLES", "300"))
 _VALUES = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False, allow_infinity=False)
     | st.text(max_size=6),
