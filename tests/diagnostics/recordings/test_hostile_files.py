@@ -20,6 +20,9 @@ from tests import hostile_files as hostile
 
 PEAK_BOUND = 512 * 2**20
 RETAINED_BOUND = 50 * 2**20
+#: A hostile file is refused within this many seconds of reading time (the refusals take 0.1-0.8 s
+#: on a quiet machine; the bound is the issue's, loose enough for a loaded CI runner).
+REFUSED_WITHIN_S = 5.0
 
 
 def _refused_within_bounds(path: Path, *words: str, **options: object) -> dict:
@@ -29,6 +32,7 @@ def _refused_within_bounds(path: Path, *words: str, **options: object) -> dict:
         assert word in result["message"], result["message"]
     assert result["peak_over_idle"] <= PEAK_BOUND, result
     assert result["retained"] <= RETAINED_BOUND, result
+    assert result["seconds"] <= REFUSED_WITHIN_S, result
     return result
 
 
