@@ -137,9 +137,11 @@ def test_gear_set_that_is_not_json_is_refused_422(client: httpx.Client) -> None:
 
 def test_record_too_short_for_the_resolution_is_refused_422(client: httpx.Client,
                                                              tmp_path: Path) -> None:
-    """Ten carrier revolutions cannot separate lines 1/8 order apart (the sun and planet
-    families of this set): the answer says how long a record is needed."""
-    record = simulate_recording(scenario_from_dict(scenario_data("paper", [], duration_s=1.0)))
+    """Two carrier revolutions resolve no family from the healthy grid (the sun's lies 1/4
+    order from it, the planet's 1/3): the record judges nothing, and the answer says how long a
+    record is needed. (Ten revolutions are diagnosed: the sun and planet families, 1/12 order
+    apart, then coincide in the record.)"""
+    record = simulate_recording(scenario_from_dict(scenario_data("paper", [], duration_s=0.2)))
     path = tmp_path / "short.mcap"
     write_recording(record, path)
     r = post(client, path.read_bytes(), "short.mcap", gearset=None)
