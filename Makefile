@@ -39,33 +39,16 @@ bench: install
 	$(PY) bench/dataset.py
 	$(MAKE) bench-populations
 
-# Populations of the three generators (bench/populations.py), diagnosed, scored and calibrated
-# (bench/calibrate.py: fitted on own + independent, checked on blind); figures into
-# docs/benchmarks.md. Sizes: make bench-populations OWN=200 INDEPENDENT=200 BLIND=200 WORKERS=2
-OWN ?= 40
-INDEPENDENT ?= 40
-BLIND ?= 40
-WORKERS ?= 2
-BLIND_POPULATION ?= mixed
-RELATIONS ?= none
-SEED ?= 20240611
+# Every population of the three generators, diagnosed, scored and calibrated (bench/populations.sh;
+# POPULATIONS_DIR, SEED, WORKERS, SCALE=0.25 for a quick look): figures into docs/benchmarks.md
+# and the README.
 POPULATIONS_DIR ?= /tmp/sidebands-populations
+SEED ?= 2026
+WORKERS ?= 2
+SCALE ?= 1
 bench-populations: install
-	@start=$$(date +%s); set -e; \
-	$(PY) bench/populations.py make --generator own --population mixed --seed $(SEED) \
-		--count $(OWN) --workers $(WORKERS) -o $(POPULATIONS_DIR)/own-$(SEED)-$(OWN); \
-	$(PY) bench/populations.py make --generator independent --population mixed --seed $(SEED) \
-		--count $(INDEPENDENT) --workers $(WORKERS) -o $(POPULATIONS_DIR)/independent-$(SEED)-$(INDEPENDENT); \
-	$(PY) bench/populations.py make --generator blind --population $(BLIND_POPULATION) --seed $(SEED) \
-		--count $(BLIND) --workers $(WORKERS) -o $(POPULATIONS_DIR)/blind-$(SEED)-$(BLIND); \
-	for d in own-$(SEED)-$(OWN) independent-$(SEED)-$(INDEPENDENT) blind-$(SEED)-$(BLIND); do \
-		$(PY) bench/populations.py run $(POPULATIONS_DIR)/$$d --workers $(WORKERS) \
-		--relations $(RELATIONS); done; \
-	$(PY) bench/populations.py score $(POPULATIONS_DIR)/own-$(SEED)-$(OWN) \
-		$(POPULATIONS_DIR)/independent-$(SEED)-$(INDEPENDENT) $(POPULATIONS_DIR)/blind-$(SEED)-$(BLIND) --write-docs; \
-	$(PY) bench/calibrate.py --fit $(POPULATIONS_DIR)/own-$(SEED)-$(OWN) \
-		$(POPULATIONS_DIR)/independent-$(SEED)-$(INDEPENDENT) --check $(POPULATIONS_DIR)/blind-$(SEED)-$(BLIND) --write-docs; \
-	echo "bench-populations: $$(( $$(date +%s) - start )) s in total"
+	POPULATIONS_DIR='$(POPULATIONS_DIR)' SEED='$(SEED)' WORKERS='$(WORKERS)' SCALE='$(SCALE)' \
+		bash bench/populations.sh
 
 lint: install
 	$(VENV)/bin/ruff check .
