@@ -22,63 +22,25 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import select
-import signal
 import socket
 import statistics
-import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.service import server  # noqa: E402
+
 EXAMPLE = ROOT / "examples" / "recordings" / "planet1-runout.mcap"
-START_TIMEOUT_S = 300.0
 BOUNDARY = "B0undary"
 BODY = (f"--{BOUNDARY}\r\nContent-Disposition: form-data; name=\"file\"; "
         "filename=\"slow.csv\"\r\n\r\ntime_s,acceleration_m_s2\r\n").encode() + b"0" * 4096
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@contextlib.contextmanager
-def server() -> Iterator[tuple[str, float]]:
-    """The service at its defaults (no SIDEBANDS_* variable passed on); (url, seconds to ok)."""
-    port = free_port()
-    environ = {k: v for k, v in os.environ.items() if not k.startswith("SIDEBANDS_")}
-    environ["PYTHONPATH"] = os.pathsep.join([str(ROOT), environ.get("PYTHONPATH", "")])
-    start = time.monotonic()
-    process = subprocess.Popen([sys.executable, "-m", "service.http.server", "--host",
-                                "127.0.0.1", "--port", str(port)], env=environ, cwd=ROOT,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        while True:
-            if process.poll() is not None:
-                raise RuntimeError(f"server exited with {process.returncode}")
-            if time.monotonic() - start > START_TIMEOUT_S:
-                raise RuntimeError("server did not become ready")
-            with contextlib.suppress(httpx.HTTPError):
-                if httpx.get(f"{url}/v1/health", timeout=2).status_code == 200:
-                    break
-            time.sleep(0.2)
-        yield url, time.monotonic() - start
-    finally:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(30)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(5)
 
 
 def dribble(port: int, source: str, interval_s: float, give_up_s: float) -> tuple[int, float, str]:
@@ -153,7 +115,7 @@ def main() -> None:
                         help="s after the dribblers when the normal upload is sent")
     parser.add_argument("--give-up", type=float, default=90.0)
     args = parser.parse_args()
-    with server() as (url, ready_s):
+    with server(one_address=False) as (url, _, ready_s):
         health = httpx.get(f"{url}/v1/health", timeout=10).json()
         print(f"server at defaults, ok after {ready_s:.1f} s: {health['workers']} workers")
         print(f"phase 1: {args.dribblers} dribblers from {args.dribblers} addresses, 1 byte / "

@@ -75,14 +75,21 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def server(env: dict[str, str] | None = None) -> Iterator[tuple[str, subprocess.Popen, float]]:
-    """Start the service; yields (url, process, seconds to ok); stops it at exit."""
+def server(env: dict[str, str] | None = None, *, one_address: bool = True,
+           ) -> Iterator[tuple[str, subprocess.Popen, float]]:
+    """Start the service; yields (url, process, seconds to ok); stops it at exit.
+
+    No ``SIDEBANDS_*`` variable of this process is passed on, only ``env``. ``one_address``:
+    every client of the bench comes from 127.0.0.1, so let one address hold every place (or the
+    per-client limit, SIDEBANDS_MAX_REQUESTS_PER_CLIENT, would answer most of 16 clients 429);
+    False serves at the defaults themselves.
+    """
     port = free_port()
     environ = {k: v for k, v in os.environ.items()
                if not k.startswith("SIDEBANDS_") and not k.endswith("_NUM_THREADS")}
-    # The bench's 16 clients all come from 127.0.0.1: let one address hold every place, or the
-    # per-client limit (SIDEBANDS_MAX_REQUESTS_PER_CLIENT) would answer most of them 429.
-    environ.update({"SIDEBANDS_MAX_REQUESTS_PER_CLIENT": "1000", "SIDEBANDS_RESERVED_PLACES": "0"})
+    if one_address:
+        environ.update({"SIDEBANDS_MAX_REQUESTS_PER_CLIENT": "1000",
+                        "SIDEBANDS_RESERVED_PLACES": "0"})
     environ.update(env or {})
     environ["PYTHONPATH"] = os.pathsep.join([str(ROOT), environ.get("PYTHONPATH", "")])
     start = time.monotonic()
