@@ -97,12 +97,18 @@ def running_server(log_dir: Path, **env: str) -> Iterator[Server]:
         wait_until_ok(server)
         yield server
     finally:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(30)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(5)
+        stop(process)
+
+
+def stop(process: subprocess.Popen) -> None:
+    """Stop a served process as an operator would (SIGTERM, a graceful shutdown), killing it
+    when it has not ended in 30 s."""
+    process.send_signal(signal.SIGTERM)
+    try:
+        process.wait(30)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait(5)
 
 
 def wait_until_ok(server: Server, timeout_s: float = START_TIMEOUT_S) -> float:

@@ -7,7 +7,6 @@ import json
 import os
 import shlex
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -18,7 +17,7 @@ import httpx
 import pytest
 
 from service.http.server import COMPILING_MESSAGE, StartupNotices, kernel_cache_cold
-from tests.service.http.conftest import REPO, free_port
+from tests.service.http.conftest import REPO, free_port, stop
 
 START_TIMEOUT_S = 240.0
 
@@ -61,12 +60,7 @@ def test_the_printed_curl_line_diagnoses_the_bundled_planet_fault(tmp_path: Path
         top = json.loads(done.stdout)["attributions"][0]
         assert (top["source"], top["planet"]) == ("planet", 1)
     finally:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(30)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(5)
+        stop(process)
     assert process.returncode == 0, log.read_text()
 
 
@@ -170,9 +164,4 @@ def test_a_cold_start_says_it_compiles_then_ready_when_the_workers_are(tmp_path:
         assert len(compiling) == 1 and len(ready) == 1 and warm, "\n".join(lines)
         assert compiling[0] < warm[0] < ready[0]
     finally:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(30)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(5)
+        stop(process)
