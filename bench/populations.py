@@ -9,7 +9,7 @@ Run::
 
 A *case* is a directory (``record.csv``, ``gearset.toml``, optional ``baseline.csv``,
 ``truth.json``); a *result* is one JSON line of ``DIR/results.jsonl`` per diagnosed case and
-variant (``/work/notes/case-format.md``, kept in docs/benchmarks.md, "Populations").
+variant (docs/benchmarks.md, "Populations of three generators").
 
 Generators
 ----------

@@ -292,7 +292,7 @@ def detect_edges(
     reference: float = 0.5,
     edge: Literal["rising", "falling"] = "rising",
     t0: float = 0.0,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """Times of the pulse edges of a tachometer channel, to a fraction of a sample, and their widths.
 
     Parameters
